@@ -1,0 +1,281 @@
+"""Typed, nested configuration with documented defaults.
+
+Every stage has its own dataclass; ``GpnavConfig`` nests them. Files (YAML or TOML) and flags
+overlay the defaults; an unknown key is an error, never silently ignored. Defaults follow the
+authors' public implementation (see REFERENCE.md) where the paper gives no number.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gpnav.errors import ConfigError
+
+
+@dataclass
+class PreprocessConfig:
+    """Levelling and cropping of a scan before the GP fit (Open3D)."""
+
+    level: bool = True  # rotate by roll and pitch so z is along gravity; yaw stays in sensor frame
+    min_range_m: float = 0.6  # drops the robot's own body
+    max_range_m: float = 5.0  # points used: those within 5 m of the sensor
+    crop_to_map: bool = True  # also crop to the local-map box (with margin_m)
+    margin_m: float = 0.4
+    z_min_m: float = -5.0  # crop band on levelled z, relative to the sensor
+    z_max_m: float = 3.0
+    voxel_size_m: float = 0.1  # 0 disables down-sampling
+    outlier_neighbours: int = 0  # statistical outlier removal; 0 disables
+    outlier_std_ratio: float = 2.0
+
+
+@dataclass
+class GridConfig:
+    """The local map: width x height in metres at a resolution, centred on the robot."""
+
+    width_m: float = 10.0
+    height_m: float = 10.0
+    resolution_m: float = 0.2
+
+
+@dataclass
+class SGPConfig:
+    """Sparse GP elevation model (GPyTorch SGPR)."""
+
+    kernel: str = "se"  # se | matern32 | matern52 | rq
+    inducing_points: int = 300
+    max_points: int = 4000  # random subset used for the fit (seeded); 0 uses all
+    iterations: int = 30  # Adam steps of marginal-likelihood maximisation on a cold start
+    warm_iterations: int = 5  # steps when warm-started from the previous frame
+    learning_rate: float = 0.05
+    initial_lengthscale_m: float = 1.0
+    initial_noise_m2: float = 1e-3
+    min_noise_m2: float = 1e-6
+    jitter: float = 1e-6
+    min_points: int = 20  # fewer finite points than this cannot be fitted
+    seed: int = 0
+
+
+@dataclass
+class RobotProfile:
+    """Footprint, critical values and weights of one robot (Husky by default)."""
+
+    name: str = "husky"
+    length_m: float = 0.99
+    width_m: float = 0.67
+    sensor_height_m: float = 0.6  # LiDAR above the ground under the base
+    footprint_cells: int = 5  # m_delta for flatness and step height (5 x 5 cells = 1 m)
+    planner_footprint_cells: int = 3  # m_delta for planner checks
+    slope_crit_rad: float = 0.436
+    flatness_crit_rad: float = 0.436
+    step_crit_m: float = 0.3
+    sigma_crit_m: float = 0.15  # uncertainty mask: tau = 1 where sqrt(variance) > sigma_crit
+    weight_slope: float = 0.2
+    weight_flatness: float = 0.4
+    weight_step: float = 0.4
+    roll_limit_rad: float = 0.524
+    pitch_limit_rad: float = 0.785
+    max_speed_mps: float = 0.7
+    max_turn_radps: float = 2.0
+
+
+@dataclass
+class PlannerConfig:
+    """RRT* with footprint checks, edge and frontier nodes, sub-goal selection."""
+
+    iterations: int = 1000
+    step_m: float = 0.5
+    near_radius_m: float = 1.0
+    goal_bias: float = 0.05
+    goal_tolerance_m: float = 0.5
+    tau_crit: float = 0.3
+    coll_max: int = 3
+    traversability_cost: float = 0.0  # weight of the mean tau along an edge, added to 3D length
+    alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)
+    alpha_edge: float = 0.2  # sub-goal weight of the distance to the map circle (E)
+    seed: int = 0
+
+
+@dataclass
+class ControllerConfig:
+    """Polar go-to-goal law of a differential-drive robot, at rate_hz."""
+
+    rate_hz: float = 20.0
+    k_rho: float = 1.6
+    k_alpha: float = 8.4
+    k_beta: float = -1.2
+    max_speed_mps: float = 0.7
+    max_turn_radps: float = 2.0
+    waypoint_tolerance_m: float = 0.25
+
+
+@dataclass
+class LidarConfig:
+    """A VLP-16-like spinning LiDAR."""
+
+    beams: int = 16
+    vertical_fov_deg: float = 30.0  # beams spread over +-15 deg
+    azimuth_samples: int = 1875
+    max_range_m: float = 100.0
+    min_range_m: float = 0.4
+    range_noise_m: float = 0.0
+    mount_height_m: float = 0.6  # above the robot base origin
+
+
+@dataclass
+class GpnavConfig:
+    """Everything gpnav can be configured with."""
+
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    grid: GridConfig = field(default_factory=GridConfig)
+    sgp: SGPConfig = field(default_factory=SGPConfig)
+    robot: RobotProfile = field(default_factory=RobotProfile)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+
+
+ROBOT_PROFILES: dict[str, dict[str, Any]] = {
+    "husky": {},
+    "jackal": {
+        "name": "jackal",
+        "length_m": 0.508,
+        "width_m": 0.430,
+        "sensor_height_m": 0.45,
+        "footprint_cells": 3,
+        "planner_footprint_cells": 3,
+        "slope_crit_rad": 0.35,
+        "flatness_crit_rad": 0.35,
+        "step_crit_m": 0.12,
+        "roll_limit_rad": 0.45,
+        "pitch_limit_rad": 0.6,
+        "max_speed_mps": 1.0,
+    },
+}
+
+
+def _field_types(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _coerce(value: Any, tp: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: expected a table, got {value!r}")
+        return from_dict(tp, value, where)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where}: expected a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {value!r}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(value, args[0], where)
+    if origin in (list, tuple):
+        return origin(value)
+    return value
+
+
+def from_dict(cls: type, data: dict[str, Any], where: str = "config") -> Any:
+    """Build dataclass ``cls`` from ``data``, rejecting unknown keys."""
+    types_ = _field_types(cls)
+    unknown = sorted(set(data) - set(types_))
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(types_))})"
+        )
+    kwargs = {k: _coerce(v, types_[k], f"{where}.{k}") for k, v in data.items()}
+    return cls(**kwargs)
+
+
+def merge(base: Any, overrides: dict[str, Any], where: str = "config") -> Any:
+    """A copy of dataclass ``base`` with nested ``overrides`` applied (unknown keys rejected)."""
+    types_ = _field_types(type(base))
+    changes: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key not in types_:
+            raise ConfigError(
+                f"{where}: unknown key {key!r} (known: {', '.join(sorted(types_))})"
+            )
+        current = getattr(base, key)
+        if dataclasses.is_dataclass(current) and isinstance(value, dict):
+            changes[key] = merge(current, value, f"{where}.{key}")
+        else:
+            changes[key] = _coerce(value, types_[key], f"{where}.{key}")
+    return dataclasses.replace(base, **changes)
+
+
+def robot_profile(name: str) -> RobotProfile:
+    """The named robot profile (``husky`` or ``jackal``)."""
+    if name not in ROBOT_PROFILES:
+        raise ConfigError(f"unknown robot profile {name!r} (known: {', '.join(ROBOT_PROFILES)})")
+    return merge(RobotProfile(), ROBOT_PROFILES[name], "robot")
+
+
+def read_config_file(path: str | Path) -> dict[str, Any]:
+    """Parse a YAML or TOML file into a plain dict."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such configuration file")
+    text = path.read_text()
+    try:
+        if path.suffix.lower() == ".toml":
+            data = tomllib.loads(text)
+        elif path.suffix.lower() in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text) or {}
+        else:
+            raise ConfigError(f"{path}: configuration must be .yaml, .yml or .toml")
+    except (tomllib.TOMLDecodeError, ValueError) as exc:
+        raise ConfigError(f"{path}: cannot parse: {str(exc).splitlines()[0]}") from exc
+    except Exception as exc:  # yaml.YAMLError and friends
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"{path}: cannot parse: {str(exc).splitlines()[0]}") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a table")
+    return data
+
+
+def load_config(
+    path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+    base: GpnavConfig | None = None,
+) -> GpnavConfig:
+    """Defaults, then the robot profile named in the file (``robot.name``), then the file, then
+    ``overrides`` (from flags)."""
+    cfg = base if base is not None else GpnavConfig()
+    layers = [read_config_file(path)] if path is not None else []
+    if overrides:
+        layers.append(overrides)
+    for layer in layers:
+        robot = layer.get("robot")
+        if isinstance(robot, dict) and "name" in robot:
+            cfg = dataclasses.replace(cfg, robot=robot_profile(robot["name"]))
+        cfg = merge(cfg, layer)
+    return cfg
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """The configuration as a plain dict, for JSON outputs."""
+    return dataclasses.asdict(cfg)

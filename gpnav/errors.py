@@ -1,0 +1,28 @@
+"""The gpnav exception family. The CLI turns each into one line and exit code 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class GpnavError(Exception):
+    """Base of every error gpnav raises on purpose."""
+
+
+class InputError(GpnavError):
+    """Bad user input: a missing or unreadable file, a wrong format, an unknown topic.
+
+    The message names the file (when there is one) and the problem, on one line.
+    """
+
+    def __init__(self, message: str, path: str | Path | None = None) -> None:
+        self.path = None if path is None else Path(path)
+        super().__init__(f"{path}: {message}" if path is not None else message)
+
+
+class ConfigError(GpnavError):
+    """A configuration file or option that gpnav cannot use (unknown key, wrong type)."""
+
+
+class FitError(GpnavError):
+    """A frame whose elevation model cannot be fitted (too few points, numerical failure)."""

@@ -1,0 +1,1 @@
+"""Closed-loop trials, their metrics and the ground-truth oracle."""

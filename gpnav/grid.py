@@ -1,0 +1,69 @@
+"""Grid geometry: the one object that travels with every H x W map array.
+
+Row = y, column = x. ``origin_xy`` is the centre of cell (0, 0) in metres, ``resolution_m`` the
+cell size. A map centred on the robot has its origin at ``-(W - 1) / 2 * resolution``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class GridGeometry:
+    """Shape, origin and resolution of a regular grid."""
+
+    shape: tuple[int, int]  # (H, W) = (rows along y, columns along x)
+    origin_xy: tuple[float, float]  # x, y of the centre of cell (0, 0), m
+    resolution_m: float
+
+    @classmethod
+    def centred(cls, width_m: float, height_m: float, resolution_m: float) -> GridGeometry:
+        """A grid of ``width_m`` x ``height_m`` centred on (0, 0)."""
+        w = int(round(width_m / resolution_m))
+        h = int(round(height_m / resolution_m))
+        return cls((h, w), (-(w - 1) / 2 * resolution_m, -(h - 1) / 2 * resolution_m), resolution_m)
+
+    @property
+    def height(self) -> int:
+        return self.shape[0]
+
+    @property
+    def width(self) -> int:
+        return self.shape[1]
+
+    @property
+    def extent_m(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the cell edges, for imshow's ``extent``."""
+        r = self.resolution_m
+        x0, y0 = self.origin_xy
+        return (x0 - r / 2, x0 + (self.width - 0.5) * r, y0 - r / 2, y0 + (self.height - 0.5) * r)
+
+    def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """X and Y of every cell centre, each H x W."""
+        xs = self.origin_xy[0] + np.arange(self.width) * self.resolution_m
+        ys = self.origin_xy[1] + np.arange(self.height) * self.resolution_m
+        return np.meshgrid(xs, ys)
+
+    def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
+        """Integer (row, col) of the cells holding points ``xy`` (..., 2); may lie outside."""
+        xy = np.asarray(xy, dtype=float)
+        col = np.floor((xy[..., 0] - self.origin_xy[0]) / self.resolution_m + 0.5).astype(np.int64)
+        row = np.floor((xy[..., 1] - self.origin_xy[1]) / self.resolution_m + 0.5).astype(np.int64)
+        return np.stack([row, col], axis=-1)
+
+    def cell_to_world(self, rc: np.ndarray) -> np.ndarray:
+        """Centre (x, y) of cells ``rc`` (..., 2) given as (row, col)."""
+        rc = np.asarray(rc, dtype=float)
+        x = self.origin_xy[0] + rc[..., 1] * self.resolution_m
+        y = self.origin_xy[1] + rc[..., 0] * self.resolution_m
+        return np.stack([x, y], axis=-1)
+
+    def contains(self, xy: np.ndarray) -> np.ndarray:
+        """True where ``xy`` (..., 2) falls inside the grid."""
+        rc = self.world_to_cell(xy)
+        return (rc[..., 0] >= 0) & (rc[..., 0] < self.height) & (rc[..., 1] >= 0) & (
+            rc[..., 1] < self.width
+        )

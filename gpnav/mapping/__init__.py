@@ -1,0 +1,1 @@
+"""The sparse-GP local elevation map (GPyTorch) and the per-frame map pipeline."""

@@ -1,0 +1,98 @@
+"""The local map: named float layers on one grid geometry, saved and loaded together.
+
+File format (``frame_NNNNNN.npz``): float32 H x W layers ``elevation``, ``variance``, ``slope``,
+``flatness``, ``step_height``, ``traversability``; ``origin`` (x, y of the centre of cell (0, 0)
+in the levelled robot frame, m), ``resolution`` (m), ``stamp_ns``, ``frame_index``, ``pose``
+(x, y, z, roll, pitch, yaw of the robot in the fixed frame; NaN when unknown), and JSON strings
+``hyperparameters``, ``config`` and ``gpnav_version``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gpnav import __version__
+from gpnav.atomic import write_npz
+from gpnav.errors import InputError
+from gpnav.grid import GridGeometry
+
+LAYERS = ("elevation", "variance", "slope", "flatness", "step_height", "traversability")
+
+
+@dataclass
+class LocalMap:
+    """Layers by name on ``geometry``. Units: elevation m, variance m^2, slope and flatness rad,
+    step height m, traversability in [0, 1] (1 = untraversable)."""
+
+    geometry: GridGeometry
+    layers: dict[str, np.ndarray]
+    stamp_ns: int = 0
+    frame_index: int = 0
+    pose: np.ndarray | None = None  # (x, y, z, roll, pitch, yaw) in the fixed frame
+    hyperparameters: dict[str, float] = field(default_factory=dict)
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.layers[name]
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """M_sigma: the posterior standard deviation of the surface, m."""
+        return np.sqrt(np.maximum(self.layers["variance"], 0.0))
+
+    def save(self, path: str | Path) -> None:
+        """Write atomically as ``.npz``."""
+        pose = np.full(6, np.nan) if self.pose is None else np.asarray(self.pose, float)
+        write_npz(
+            path,
+            **{k: np.asarray(v, dtype=np.float32) for k, v in self.layers.items()},
+            origin=np.asarray(self.geometry.origin_xy, dtype=np.float64),
+            resolution=np.float64(self.geometry.resolution_m),
+            stamp_ns=np.int64(self.stamp_ns),
+            frame_index=np.int64(self.frame_index),
+            pose=pose,
+            hyperparameters=json.dumps(self.hyperparameters),
+            config=json.dumps(self.config),
+            gpnav_version=__version__,
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> LocalMap:
+        """Read a file written by ``save``; anything else is an ``InputError``."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError("no such file", path)
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                data = {k: npz[k] for k in npz.files}
+        except Exception as exc:
+            raise InputError(f"not a gpnav map file ({type(exc).__name__})", path) from exc
+        missing = [k for k in (*LAYERS, "origin", "resolution") if k not in data]
+        if missing:
+            raise InputError(f"not a gpnav map file (missing {', '.join(missing)})", path)
+        layers = {k: data[k] for k in LAYERS}
+        shape = layers["elevation"].shape
+        if len(shape) != 2 or any(v.shape != shape for v in layers.values()):
+            raise InputError("not a gpnav map file (layers of different shapes)", path)
+        origin = tuple(float(v) for v in data["origin"])
+        geometry = GridGeometry((int(shape[0]), int(shape[1])), origin, float(data["resolution"]))
+        pose = data.get("pose")
+        pose = None if pose is None or not np.all(np.isfinite(pose)) else pose.astype(float)
+
+        def _json(key: str) -> dict:
+            return json.loads(str(data[key])) if key in data else {}
+
+        return cls(
+            geometry=geometry,
+            layers=layers,
+            stamp_ns=int(data.get("stamp_ns", 0)),
+            frame_index=int(data.get("frame_index", 0)),
+            pose=pose,
+            hyperparameters=_json("hyperparameters"),
+            config=_json("config"),
+        )

@@ -1,0 +1,1 @@
+"""RRT* with footprint checks, edge and frontier nodes, and sub-goal selection."""

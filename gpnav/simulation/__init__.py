@@ -1,0 +1,1 @@
+"""Terrains, the PyBullet Husky world, the LiDAR model and localisation."""

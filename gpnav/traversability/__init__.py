@@ -1,0 +1,1 @@
+"""Terrain features (slope, flatness, step height) and the traversability map."""

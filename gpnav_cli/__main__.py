@@ -1,0 +1,3 @@
+from gpnav_cli.main import app
+
+app(prog_name="gpnav")
