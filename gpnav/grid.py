@@ -67,3 +67,23 @@ class GridGeometry:
         return (rc[..., 0] >= 0) & (rc[..., 0] < self.height) & (rc[..., 1] >= 0) & (
             rc[..., 1] < self.width
         )
+
+
+def world_to_map_xy(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Fixed-frame (x, y) (..., 2) into the levelled robot (map) frame of ``pose``.
+
+    ``pose`` is (x, y, z, roll, pitch, yaw); the map frame is centred on (x, y) and turned by yaw.
+    """
+    xy = np.asarray(xy, dtype=float)
+    c, s = np.cos(pose[5]), np.sin(pose[5])
+    d = xy - np.asarray(pose[:2], dtype=float)
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def map_to_world_xy(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Inverse of ``world_to_map_xy``."""
+    xy = np.asarray(xy, dtype=float)
+    c, s = np.cos(pose[5]), np.sin(pose[5])
+    x = pose[0] + c * xy[..., 0] - s * xy[..., 1]
+    y = pose[1] + s * xy[..., 0] + c * xy[..., 1]
+    return np.stack([x, y], axis=-1)
