@@ -25,6 +25,7 @@ class PreprocessConfig:
     level: bool = True  # rotate by roll and pitch so z is along gravity; yaw stays in sensor frame
     min_range_m: float = 0.6  # drops the robot's own body
     max_range_m: float = 5.0  # points used: those within 5 m of the sensor
+    range_3d: bool = False  # range band on 3D distance; False: horizontal distance after levelling
     crop_to_map: bool = True  # also crop to the local-map box (with margin_m)
     margin_m: float = 0.4
     z_min_m: float = -5.0  # crop band on levelled z, relative to the sensor
@@ -48,17 +49,23 @@ class SGPConfig:
     """Sparse GP elevation model (GPyTorch SGPR)."""
 
     kernel: str = "se"  # se | matern32 | matern52 | rq
-    inducing_points: int = 300
-    max_points: int = 4000  # random subset used for the fit (seeded); 0 uses all
+    inducing_points: int = 80  # chosen by measured RMSE and time (benchmarks/bench_map.py)
+    max_points: int = 2000  # random subset used for the fit (seeded); 0 uses all
     iterations: int = 30  # Adam steps of marginal-likelihood maximisation on a cold start
-    warm_iterations: int = 5  # steps when warm-started from the previous frame
+    warm_iterations: int = 3  # steps when warm-started from the previous frame
     learning_rate: float = 0.05
     initial_lengthscale_m: float = 1.0
     initial_noise_m2: float = 1e-3
     min_noise_m2: float = 1e-6
+    min_lengthscale_m: float = 0.1
+    # prior height std >= 0.2 m: unobserved cells stay uncertain (above robot.sigma_crit_m)
+    min_outputscale_m2: float = 0.04
     jitter: float = 1e-6
     min_points: int = 20  # fewer finite points than this cannot be fitted
     seed: int = 0
+    # torch threads during fit and predict (restored after); 0 keeps torch's own setting.
+    # Small matrices: one thread measured 10-40x faster than two on the 2-core machine.
+    torch_threads: int = 1
 
 
 @dataclass
@@ -99,6 +106,8 @@ class PlannerConfig:
     alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)
     alpha_edge: float = 0.2  # sub-goal weight of the distance to the map circle (E)
     seed: int = 0
+    clear_start_footprint: bool = True  # the robot stands there: its own footprint counts as free
+    shortcut: bool = True  # greedy shortcut of the final path over feasible straight segments
 
 
 @dataclass
@@ -128,6 +137,37 @@ class LidarConfig:
 
 
 @dataclass
+class TrialConfig:
+    """A closed-loop trial in PyBullet: physics, localisation, and when a trial ends."""
+
+    timeout_s: float = 180.0  # simulated seconds
+    goal_tolerance_m: float = 0.5
+    replan_distance_m: float = 1.4  # replan within this of the path's end (1.8 in A, 1.4 in B)
+    stuck_window_s: float = 15.0  # stuck: moved less than stuck_distance_m over this window
+    stuck_distance_m: float = 0.25
+    max_failed_plans: int = 8  # consecutive plans without a path before "no_path"
+    min_replan_interval_s: float = 1.0  # simulated seconds between two planning attempts
+    sensor_max_range_m: float = 8.0  # rays are cast this far at most (the map uses 5 m); 0: lidar's
+    tip_angle_rad: float = 1.2  # |roll| or |pitch| beyond this (or upside down): tipped over
+    physics_hz: float = 240.0
+    settle_s: float = 1.0  # let the robot settle on the ground before the clock starts
+    start_jitter_m: float = 0.1  # uniform jitter of the start position (seeded)
+    start_jitter_yaw_rad: float = 0.1  # around the heading towards the goal
+    lateral_friction: float = 1.0
+    rolling_friction: float = 0.01
+    spinning_friction: float = 0.01
+    wheel_force_n: float = 80.0  # maximum torque of each wheel motor, N m
+    wheel_axial_friction_scale: float = 0.3  # friction along the axle, as a share of lateral:
+    # skid-steer tyres slip sideways; with 1.0 a Husky cannot turn in place (measured)
+    localization: str = "gt"  # gt (ground truth) | noisy (drift-and-noise model, like ALOAM)
+    drift_xy_m_per_sqrt_m: float = 0.05  # random-walk drift of x and y per sqrt(m) travelled
+    drift_yaw_rad_per_sqrt_m: float = 0.005
+    noise_xy_m: float = 0.02  # white noise on each pose estimate
+    noise_yaw_rad: float = 0.005
+    imu_noise_rad: float = 0.002  # white noise on roll and pitch
+
+
+@dataclass
 class GpnavConfig:
     """Everything gpnav can be configured with."""
 
@@ -138,6 +178,7 @@ class GpnavConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     lidar: LidarConfig = field(default_factory=LidarConfig)
+    trial: TrialConfig = field(default_factory=TrialConfig)
 
 
 ROBOT_PROFILES: dict[str, dict[str, Any]] = {
@@ -213,9 +254,7 @@ def merge(base: Any, overrides: dict[str, Any], where: str = "config") -> Any:
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
         if key not in types_:
-            raise ConfigError(
-                f"{where}: unknown key {key!r} (known: {', '.join(sorted(types_))})"
-            )
+            raise ConfigError(f"{where}: unknown key {key!r} (known: {', '.join(sorted(types_))})")
         current = getattr(base, key)
         if dataclasses.is_dataclass(current) and isinstance(value, dict):
             changes[key] = merge(current, value, f"{where}.{key}")

@@ -64,8 +64,11 @@ class GridGeometry:
     def contains(self, xy: np.ndarray) -> np.ndarray:
         """True where ``xy`` (..., 2) falls inside the grid."""
         rc = self.world_to_cell(xy)
-        return (rc[..., 0] >= 0) & (rc[..., 0] < self.height) & (rc[..., 1] >= 0) & (
-            rc[..., 1] < self.width
+        return (
+            (rc[..., 0] >= 0)
+            & (rc[..., 0] < self.height)
+            & (rc[..., 1] >= 0)
+            & (rc[..., 1] < self.width)
         )
 
 

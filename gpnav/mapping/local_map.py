@@ -4,7 +4,7 @@ File format (``frame_NNNNNN.npz``): float32 H x W layers ``elevation``, ``varian
 ``flatness``, ``step_height``, ``traversability``; ``origin`` (x, y of the centre of cell (0, 0)
 in the levelled robot frame, m), ``resolution`` (m), ``stamp_ns``, ``frame_index``, ``pose``
 (x, y, z, roll, pitch, yaw of the robot in the fixed frame; NaN when unknown), and JSON strings
-``hyperparameters``, ``config`` and ``gpnav_version``.
+``hyperparameters``, ``config``, ``timings`` (seconds per stage) and ``gpnav_version``.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ class LocalMap:
     pose: np.ndarray | None = None  # (x, y, z, roll, pitch, yaw) in the fixed frame
     hyperparameters: dict[str, float] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
+    timings_s: dict[str, float] = field(default_factory=dict)  # seconds per map stage
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.layers[name]
@@ -58,6 +59,7 @@ class LocalMap:
             pose=pose,
             hyperparameters=json.dumps(self.hyperparameters),
             config=json.dumps(self.config),
+            timings=json.dumps(self.timings_s),
             gpnav_version=__version__,
         )
 
@@ -95,4 +97,5 @@ class LocalMap:
             pose=pose,
             hyperparameters=_json("hyperparameters"),
             config=_json("config"),
+            timings_s=_json("timings"),
         )

@@ -1,1 +1,19 @@
 """RRT* with footprint checks, edge and frontier nodes, and sub-goal selection."""
+
+from gpnav.planning.rrt_star import (
+    STATUS_GOAL,
+    STATUS_NONE,
+    STATUS_SUBGOAL,
+    PlanResult,
+    plan_path,
+    select_subgoal,
+)
+
+__all__ = [
+    "STATUS_GOAL",
+    "STATUS_NONE",
+    "STATUS_SUBGOAL",
+    "PlanResult",
+    "plan_path",
+    "select_subgoal",
+]

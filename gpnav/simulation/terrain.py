@@ -26,9 +26,7 @@ class Terrain:
     height_fn: HeightFn | None = None
 
     @classmethod
-    def from_function(
-        cls, fn: HeightFn, geometry: GridGeometry, name: str = "terrain"
-    ) -> Terrain:
+    def from_function(cls, fn: HeightFn, geometry: GridGeometry, name: str = "terrain") -> Terrain:
         xs, ys = geometry.cell_centres()
         return cls(np.asarray(fn(xs, ys), dtype=np.float64), geometry, name, fn)
 

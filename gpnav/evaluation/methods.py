@@ -1,0 +1,83 @@
+"""Navigation methods a trial can run: a registry from a name to a mapper + planner strategy.
+
+A method turns one scan and the goal (map frame) into a ``MethodStep``: the local map it built
+and the plan on it. A trial makes one method object per trial (``make_method``), so state such as
+the warm-started elevation model lives in that object. Baselines register their own factory
+with ``register_method``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+from gpnav.config import GpnavConfig
+from gpnav.errors import ConfigError
+from gpnav.ingest.scan import Scan
+from gpnav.mapping.local_map import LocalMap
+from gpnav.planning.rrt_star import PlanResult
+
+
+@dataclass
+class MethodStep:
+    """What a method produced for one scan; ``local_map`` is None when mapping failed."""
+
+    local_map: LocalMap | None
+    plan: PlanResult | None
+    map_time_s: float
+    plan_time_s: float
+    error: str = ""
+
+
+class Method(Protocol):
+    """A mapper + planner: one call per scan that needs a plan."""
+
+    name: str
+
+    def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep: ...
+
+
+class GpRrtMethod:
+    """The paper's method: the SGP map of ``gpnav map`` and the RRT* of ``gpnav plan``."""
+
+    name = "gp-rrt"
+
+    def __init__(self, cfg: GpnavConfig) -> None:
+        from gpnav.mapping.sgp import SGPElevationMap
+
+        self.cfg = cfg
+        self.model = SGPElevationMap(cfg.sgp)  # warm-starts from frame to frame
+
+    def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
+        from gpnav.errors import FitError, InputError
+        from gpnav.mapping.pipeline import map_scan
+        from gpnav.planning.rrt_star import plan_path
+
+        t0 = time.perf_counter()
+        try:
+            local_map = map_scan(scan, self.cfg, self.model)
+        except (FitError, InputError) as exc:  # too few points, or none left after cropping
+            self.model.reset()
+            return MethodStep(None, None, time.perf_counter() - t0, 0.0, str(exc))
+        t1 = time.perf_counter()
+        plan = plan_path(
+            local_map, goal_xy_map, self.cfg.planner, self.cfg.robot, start_xy=(0.0, 0.0), seed=seed
+        )
+        return MethodStep(local_map, plan, t1 - t0, time.perf_counter() - t1)
+
+
+METHODS: dict[str, Callable[[GpnavConfig], Method]] = {"gp-rrt": GpRrtMethod}
+
+
+def register_method(name: str, factory: Callable[[GpnavConfig], Method]) -> None:
+    """Make ``factory(cfg)`` available to trials as ``name``."""
+    METHODS[name] = factory
+
+
+def make_method(name: str, cfg: GpnavConfig) -> Method:
+    """A fresh method object called ``name`` for one trial."""
+    if name not in METHODS:
+        raise ConfigError(f"unknown method {name!r} (known: {', '.join(sorted(METHODS))})")
+    return METHODS[name](cfg)

@@ -1,0 +1,84 @@
+"""Preprocessing of one scan before the GP fit: level, range band, crop, down-sample, outliers.
+
+Steps, each switchable in ``PreprocessConfig``, in this order:
+
+1. Level (``level``): p' = Ry(pitch) Rx(roll) p, so z is along gravity while x keeps the sensor's
+   heading (yaw stays in the sensor frame, as the paper does). A scan without attitude is used
+   as it is.
+2. Range band ``[min_range_m, max_range_m]`` on the horizontal distance sqrt(x'^2 + y'^2) of the
+   levelled point (``range_3d`` uses the 3D distance instead). The minimum drops the robot's body.
+3. Crop to the local-map box (``crop_to_map``): |x'| <= width_m / 2 + margin_m,
+   |y'| <= height_m / 2 + margin_m, centred on the sensor; and the z band [z_min_m, z_max_m].
+4. Voxel down-sampling (``voxel_size_m``; 0 disables): the mean of the points in each voxel.
+5. Statistical outlier removal (``outlier_neighbours``; 0 disables): drops points whose mean
+   distance to their neighbours exceeds the global mean by ``outlier_std_ratio`` deviations.
+
+Steps 4 and 5 use Open3D. The result is sorted lexicographically so that it does not depend on
+Open3D's internal hash order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gpnav.config import GridConfig, PreprocessConfig
+from gpnav.errors import InputError
+from gpnav.ingest.scan import Scan
+
+
+def levelling_rotation(roll_rad: float, pitch_rad: float) -> np.ndarray:
+    """Ry(pitch) Rx(roll) (3 x 3): sensor frame -> gravity-aligned frame with the sensor's yaw."""
+    cr, sr = np.cos(roll_rad), np.sin(roll_rad)
+    cp, sp = np.cos(pitch_rad), np.sin(pitch_rad)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    return ry @ rx
+
+
+def level_points(scan: Scan) -> np.ndarray:
+    """The scan's points levelled by its roll and pitch; unchanged without attitude."""
+    points = np.asarray(scan.points, dtype=np.float64)
+    if not scan.has_attitude:
+        return points.copy()
+    return points @ levelling_rotation(float(scan.roll), float(scan.pitch)).T
+
+
+def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarray:
+    """Levelled, cropped, down-sampled points (N, 3) float64, sensor-centred, metres.
+
+    Raises InputError naming ``scan.source`` when no finite point is left.
+    """
+    points = np.asarray(scan.points, dtype=np.float64)
+    points = points[np.isfinite(points).all(axis=1)]
+    if cfg.level and scan.has_attitude:
+        points = points @ levelling_rotation(float(scan.roll), float(scan.pitch)).T
+
+    dist = np.linalg.norm(points if cfg.range_3d else points[:, :2], axis=1)
+    keep = (dist >= cfg.min_range_m) & (dist <= cfg.max_range_m)
+    if cfg.crop_to_map:
+        half_x = grid.width_m / 2 + cfg.margin_m
+        half_y = grid.height_m / 2 + cfg.margin_m
+        keep &= (np.abs(points[:, 0]) <= half_x) & (np.abs(points[:, 1]) <= half_y)
+    keep &= (points[:, 2] >= cfg.z_min_m) & (points[:, 2] <= cfg.z_max_m)
+    points = points[keep]
+
+    if len(points) and (cfg.voxel_size_m > 0 or cfg.outlier_neighbours > 0):
+        import open3d as o3d
+
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+        if cfg.voxel_size_m > 0:
+            cloud = cloud.voxel_down_sample(cfg.voxel_size_m)
+        if cfg.outlier_neighbours > 0 and len(cloud.points) > cfg.outlier_neighbours:
+            cloud, _ = cloud.remove_statistical_outlier(
+                nb_neighbors=cfg.outlier_neighbours, std_ratio=cfg.outlier_std_ratio
+            )
+        points = np.asarray(cloud.points, dtype=np.float64)
+        points = points[np.lexsort((points[:, 2], points[:, 1], points[:, 0]))]
+
+    if len(points) == 0:
+        raise InputError(
+            f"frame {scan.index}: no point left after preprocessing "
+            f"(range {cfg.min_range_m}-{cfg.max_range_m} m, z {cfg.z_min_m}-{cfg.z_max_m} m)",
+            scan.source or None,
+        )
+    return points

@@ -1,0 +1,254 @@
+"""The per-frame map step and the run over a whole input.
+
+``map_scan``: scan -> preprocess (level, crop, down-sample) -> SGP fit -> grid prediction
+(elevation, variance, slope) -> flatness, step height, traversability. The CLI (``gpnav map``)
+and the closed-loop trial call the same function; a trial passes one ``SGPElevationMap`` for
+every frame so each fit warm-starts from the last.
+
+The local map lives in the levelled sensor frame: centred on the sensor, z along gravity and
+relative to the sensor, x along the sensor's heading (yaw is not removed).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gpnav import __version__
+from gpnav.atomic import write_json
+from gpnav.config import GpnavConfig, to_dict
+from gpnav.errors import ConfigError, FitError, GpnavError, InputError
+from gpnav.grid import GridGeometry
+from gpnav.ingest.scan import Scan
+from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.sgp import SGPElevationMap
+from gpnav.traversability.features import (
+    flatness,
+    slope_from_gradient,
+    step_height,
+    traversability,
+)
+
+STAGES = ("preprocess", "fit", "predict", "traversability", "total")
+
+
+def grid_geometry(cfg: GpnavConfig) -> GridGeometry:
+    """The local map's grid, centred on the sensor."""
+    g = cfg.grid
+    return GridGeometry.centred(g.width_m, g.height_m, g.resolution_m)
+
+
+def map_points(
+    points: np.ndarray,
+    cfg: GpnavConfig,
+    model: SGPElevationMap | None = None,
+    *,
+    stamp_ns: int = 0,
+    frame_index: int = 0,
+    pose: np.ndarray | None = None,
+) -> LocalMap:
+    """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
+
+    ``model`` is fitted in place (warm start); a fresh one is used when None. Stage times (s)
+    are in ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
+    """
+    model = model if model is not None else SGPElevationMap(cfg.sgp)
+    t0 = time.perf_counter()
+    hyper = model.fit(points)
+    t1 = time.perf_counter()
+    geometry = grid_geometry(cfg)
+    xs, ys = geometry.cell_centres()
+    mean, variance, gradient = model.predict(np.stack([xs.ravel(), ys.ravel()], axis=1))
+    shape = geometry.shape
+    elevation = mean.reshape(shape)
+    variance = variance.reshape(shape)
+    slope = slope_from_gradient(gradient.reshape(*shape, 2))
+    t2 = time.perf_counter()
+    robot = cfg.robot
+    flat = flatness(elevation, geometry.resolution_m, robot.footprint_cells)
+    step = step_height(elevation, robot.footprint_cells)
+    tau = traversability(slope, flat, step, np.sqrt(variance), robot)
+    t3 = time.perf_counter()
+    return LocalMap(
+        geometry=geometry,
+        layers={
+            "elevation": elevation,
+            "variance": variance,
+            "slope": slope,
+            "flatness": flat,
+            "step_height": step,
+            "traversability": tau,
+        },
+        stamp_ns=stamp_ns,
+        frame_index=frame_index,
+        pose=pose,
+        hyperparameters={**hyper.to_dict(), **model.fit_info},
+        config=to_dict(cfg),
+        timings_s={"fit": t1 - t0, "predict": t2 - t1, "traversability": t3 - t2},
+    )
+
+
+def map_scan(scan: Scan, cfg: GpnavConfig, model: SGPElevationMap | None = None) -> LocalMap:
+    """The local map of one scan (see the module docstring); ``model`` warm-starts across frames.
+
+    Raises ``FitError`` when too few points survive preprocessing or the fit fails.
+    """
+    from gpnav.ingest.preprocess import preprocess
+
+    t0 = time.perf_counter()
+    points = preprocess(scan, cfg.preprocess, cfg.grid)
+    t1 = time.perf_counter()
+    local_map = map_points(
+        points, cfg, model, stamp_ns=scan.stamp_ns, frame_index=scan.index, pose=scan.pose
+    )
+    local_map.timings_s["preprocess"] = t1 - t0
+    local_map.timings_s["total"] = time.perf_counter() - t0
+    return local_map
+
+
+@dataclass
+class MapRunResult:
+    """What ``map_input`` did: frames written, skipped (already there), failed (index: reason)."""
+
+    out_dir: Path
+    summary_path: Path
+    frame_count: int
+    written: list[int] = field(default_factory=list)
+    skipped: list[int] = field(default_factory=list)
+    failed: dict[int, str] = field(default_factory=dict)
+    timings_s: dict[str, dict[str, float]] = field(default_factory=dict)
+
+
+def frame_path(out_dir: Path, index: int, suffix: str = ".npz") -> Path:
+    """``out_dir/frames/frame_NNNNNN<suffix>`` for frame ``index`` of the input."""
+    return Path(out_dir) / "frames" / f"frame_{index:06d}{suffix}"
+
+
+def _stage_stats(per_frame: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    stats = {}
+    for stage in STAGES:
+        values = [t[stage] for t in per_frame if stage in t]
+        if values:
+            stats[stage] = {
+                "median_s": float(np.median(values)),
+                "p95_s": float(np.percentile(values, 95)),
+                "frames": len(values),
+            }
+    return stats
+
+
+def _check_resumable(existing: Path, cfg: GpnavConfig) -> dict[str, float]:
+    """Timings of a frame written earlier; ConfigError if it was mapped with another config."""
+    try:
+        previous = LocalMap.load(existing)
+    except InputError as exc:
+        raise InputError(f"cannot resume over this frame ({exc}); use --force", existing) from exc
+    current = to_dict(cfg)
+    if previous.config and previous.config != current:
+        raise ConfigError(
+            f"{existing}: mapped with a different configuration; use --force to overwrite"
+        )
+    return previous.timings_s
+
+
+def map_input(
+    path: str | Path,
+    out_dir: str | Path,
+    cfg: GpnavConfig,
+    topic: str | None = None,
+    frames: range | slice | None = None,
+    figures: bool = True,
+    force: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> MapRunResult:
+    """Map every selected frame of the input at ``path`` into ``out_dir``.
+
+    Writes ``frames/frame_NNNNNN.npz`` (and ``.png`` panels with ``figures``) and
+    ``summary.json``. Frames already written are skipped unless ``force``. A frame that cannot
+    be fitted is recorded in the summary and the run goes on. ``progress(done, total)`` is
+    called after each frame.
+    """
+    from gpnav.ingest.sources import open_source
+
+    out_dir = Path(out_dir)
+    source = open_source(path, topic=topic)
+    if frames is None:
+        frames = slice(None)
+    elif isinstance(frames, range):  # clipped to the input's frames
+        frames = slice(frames.start, frames.stop, frames.step)
+    selection = range(*frames.indices(source.count))
+    if len(selection) == 0:
+        raise InputError(f"no frames selected (the input holds {source.count})", path)
+    result = MapRunResult(out_dir, out_dir / "summary.json", len(selection))
+    per_frame: list[dict[str, float]] = []
+    model = SGPElevationMap(cfg.sgp)
+    todo = []
+    for index in selection:
+        npz = frame_path(out_dir, index)
+        if npz.is_file() and not force:
+            per_frame.append(_check_resumable(npz, cfg))
+            result.skipped.append(index)
+        else:
+            todo.append(index)
+    done = len(result.skipped)
+    if progress is not None:
+        progress(done, len(selection))
+    if todo:
+        wanted = range(todo[0], todo[-1] + 1)
+        todo_set = set(todo)
+        for scan in source.scans(wanted):
+            if scan.index not in todo_set:
+                continue
+            try:
+                local_map = map_scan(scan, cfg, model)
+            except (FitError, InputError) as exc:  # this frame only: too few points, no fit
+                result.failed[scan.index] = str(exc)
+                model.reset()
+            else:
+                local_map.save(frame_path(out_dir, scan.index))
+                if figures:
+                    _write_panel(local_map, frame_path(out_dir, scan.index, ".png"))
+                per_frame.append(local_map.timings_s)
+                result.written.append(scan.index)
+            done += 1
+            if progress is not None:
+                progress(done, len(selection))
+    result.timings_s = _stage_stats(per_frame)
+    write_json(
+        result.summary_path,
+        {
+            "gpnav_version": __version__,
+            "input": str(path),
+            "input_description": _describe(source),
+            "attitude_source": source.attitude_source,
+            "topic": topic,
+            "frames_selected": [selection.start, selection.stop, selection.step],
+            "frame_count": len(result.written) + len(result.skipped),
+            "frames_written": result.written,
+            "frames_skipped": result.skipped,
+            "frames_failed": {str(k): v for k, v in result.failed.items()},
+            "stage_times_s": result.timings_s,
+            "config": to_dict(cfg),
+        },
+    )
+    return result
+
+
+def _describe(source: Any) -> dict[str, Any]:
+    try:
+        return source.describe()
+    except GpnavError as exc:
+        return {"error": str(exc)}
+
+
+def _write_panel(local_map: LocalMap, path: Path) -> None:
+    from gpnav.atomic import write_with
+    from gpnav.reporting.map_panels import map_panel_figure
+
+    figure = map_panel_figure(local_map)
+    write_with(path, lambda tmp: figure.savefig(tmp, format="png", dpi=90))

@@ -1,0 +1,378 @@
+"""Sparse GP elevation model: GPyTorch SGPR for the hyperparameters, a closed form for prediction.
+
+The surface z = f(x, y) + eps over levelled points is modelled as
+
+    f ~ GP(c, k),  eps ~ N(0, sigma_n^2),
+
+with k one of SE (the paper's k_se), Matern 3/2, Matern 5/2 or rational quadratic, each scaled by
+an output scale s. The sparse approximation is Titsias' SGPR (``gpytorch.kernels.
+InducingPointKernel``) with m inducing inputs U taken from the data by farthest-point sampling.
+Hyperparameters (length-scale l, output scale s, noise sigma_n^2, constant mean c; RQ's alpha)
+maximise GPyTorch's collapsed marginal likelihood bound with Adam; a persistent model warm-starts
+each frame from the previous one, optimiser state included, so a sequence needs few steps.
+
+Prediction uses the same SGPR posterior in closed form (plain torch, float64), which is cheaper
+than GPyTorch's prediction path and also gives the analytic gradient of the mean::
+
+    Kuu (m, m) = k(U, U) + jitter * s * I,   L = chol(Kuu)
+    A   (m, n) = L^-1 k(U, X) / sigma_n,     B = I + A A^T,   LB = chol(B)
+    v   (m,)   = LB^-1 A (z - c) / sigma_n,  w (m,) = L^-T LB^-T v
+    T1  (m, q) = L^-1 k(U, X*),              T2 (m, q) = LB^-1 T1
+    mean (q,)  = c + k(X*, U) w
+    var  (q,)  = k(x*, x*) - sum(T1^2, 0) + sum(T2^2, 0)      (latent f, no noise)
+    grad (q,2) = sum_j w_j dk(x*, u_j)/dx*
+
+This is GPyTorch's SGPR predictive distribution (with its default diagonal correction); far
+from every point the variance returns to the prior s, which is what the uncertainty mask needs.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+
+import gpytorch
+import numpy as np
+import torch
+from gpytorch.constraints import GreaterThan, Interval
+from linear_operator.utils.warnings import NumericalWarning
+
+from gpnav.config import SGPConfig
+from gpnav.errors import ConfigError, FitError
+
+KERNELS = ("se", "matern32", "matern52", "rq")
+_MAX_LENGTHSCALE_M = 50.0
+_MAX_OUTPUTSCALE_M2 = 100.0
+_PREDICT_CHUNK = 16384
+
+
+@dataclass(frozen=True)
+class Hyperparameters:
+    """Fitted hyperparameters of one frame (``alpha`` only for the RQ kernel)."""
+
+    lengthscale_m: float
+    outputscale_m2: float
+    noise_m2: float
+    mean_m: float
+    alpha: float | None = None
+
+    def to_dict(self) -> dict[str, float]:
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+@contextmanager
+def torch_threads(count: int) -> Iterator[None]:
+    """Run the block with ``count`` torch threads (0: unchanged), restoring the setting after."""
+    previous = torch.get_num_threads()
+    if count > 0 and count != previous:
+        torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        if torch.get_num_threads() != previous:
+            torch.set_num_threads(previous)
+
+
+def farthest_point_indices(xy: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of up to ``count`` points of ``xy`` (n, 2) spread by farthest-point sampling.
+
+    Starts from a random point (``rng``); stops early when every remaining point duplicates a
+    chosen one, so the inducing inputs are always distinct.
+    """
+    n = len(xy)
+    chosen = np.empty(min(count, n), dtype=np.int64)
+    chosen[0] = rng.integers(n)
+    dist2 = np.sum((xy - xy[chosen[0]]) ** 2, axis=1)
+    for i in range(1, len(chosen)):
+        j = int(np.argmax(dist2))
+        if dist2[j] <= 0.0:
+            return chosen[:i]
+        chosen[i] = j
+        dist2 = np.minimum(dist2, np.sum((xy - xy[j]) ** 2, axis=1))
+    return chosen
+
+
+def _profile(
+    kernel: str, d2: torch.Tensor, alpha: float | None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Unit-scale kernel g(d2) and dg/d(d2) of the scaled squared distance d2 = |x - x'|^2 / l^2."""
+    if kernel == "se":
+        g = torch.exp(-0.5 * d2)
+        return g, -0.5 * g
+    if kernel == "matern32":
+        r = torch.sqrt(3.0 * d2)
+        e = torch.exp(-r)
+        return (1.0 + r) * e, -1.5 * e
+    if kernel == "matern52":
+        r = torch.sqrt(5.0 * d2)
+        e = torch.exp(-r)
+        return (1.0 + r + r * r / 3.0) * e, -(5.0 / 6.0) * (1.0 + r) * e
+    if kernel == "rq":
+        base = 1.0 + d2 / (2.0 * alpha)
+        return base.pow(-alpha), -0.5 * base.pow(-alpha - 1.0)
+    raise ConfigError(f"sgp.kernel: unknown kernel {kernel!r} (known: {', '.join(KERNELS)})")
+
+
+def _sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Squared distances (p, q) between rows of a (p, 2) and b (q, 2), never negative."""
+    d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+    return d2.clamp_min_(0.0)
+
+
+def _base_kernel(cfg: SGPConfig) -> gpytorch.kernels.Kernel:
+    lengthscale = Interval(cfg.min_lengthscale_m, _MAX_LENGTHSCALE_M)
+    if cfg.kernel == "se":
+        return gpytorch.kernels.RBFKernel(lengthscale_constraint=lengthscale)
+    if cfg.kernel in ("matern32", "matern52"):
+        nu = 1.5 if cfg.kernel == "matern32" else 2.5
+        return gpytorch.kernels.MaternKernel(nu=nu, lengthscale_constraint=lengthscale)
+    return gpytorch.kernels.RQKernel(lengthscale_constraint=lengthscale)
+
+
+class SGPRModel(gpytorch.models.ExactGP):
+    """GPyTorch SGPR: constant mean, ``InducingPointKernel`` over a scaled base kernel.
+
+    The inducing inputs are fixed (chosen from the data), the hyperparameters learned.
+    """
+
+    def __init__(self, x: torch.Tensor, y: torch.Tensor, inducing: torch.Tensor, cfg: SGPConfig):
+        likelihood = gpytorch.likelihoods.GaussianLikelihood(
+            noise_constraint=GreaterThan(cfg.min_noise_m2)
+        )
+        super().__init__(x, y, likelihood)
+        self.cfg = cfg
+        self.mean_module = gpytorch.means.ConstantMean()
+        self.scaled = gpytorch.kernels.ScaleKernel(
+            _base_kernel(cfg),
+            outputscale_constraint=Interval(cfg.min_outputscale_m2, _MAX_OUTPUTSCALE_M2),
+        )
+        self.covar_module = gpytorch.kernels.InducingPointKernel(
+            self.scaled, inducing_points=inducing, likelihood=likelihood
+        )
+        self.covar_module.inducing_points.requires_grad_(False)
+        self.double()
+
+    def forward(self, inputs: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
+        return gpytorch.distributions.MultivariateNormal(
+            self.mean_module(inputs), self.covar_module(inputs)
+        )
+
+    def hyperparameters(self) -> Hyperparameters:
+        base = self.scaled.base_kernel
+        return Hyperparameters(
+            lengthscale_m=float(base.lengthscale.item()),
+            outputscale_m2=float(self.scaled.outputscale.item()),
+            noise_m2=float(self.likelihood.noise.item()),
+            mean_m=float(self.mean_module.constant.item()),
+            alpha=float(base.alpha.item()) if self.cfg.kernel == "rq" else None,
+        )
+
+    def set_hyperparameters(self, h: Hyperparameters) -> None:
+        """Set ``h``, nudged inside the constraints' open intervals."""
+        cfg, base = self.cfg, self.scaled.base_kernel
+        base.lengthscale = float(
+            np.clip(h.lengthscale_m, cfg.min_lengthscale_m * 1.01, 0.99 * _MAX_LENGTHSCALE_M)
+        )
+        self.scaled.outputscale = float(
+            np.clip(h.outputscale_m2, cfg.min_outputscale_m2 * 1.01, 0.99 * _MAX_OUTPUTSCALE_M2)
+        )
+        self.likelihood.noise = max(h.noise_m2, cfg.min_noise_m2 * 1.01)
+        self.mean_module.constant = h.mean_m
+        if cfg.kernel == "rq":
+            base.alpha = h.alpha if h.alpha is not None else 1.0
+
+
+class SGPElevationMap:
+    """The SGP elevation model of one sequence: ``fit(points)`` then ``predict(xy)``.
+
+    Keep one instance across frames: each fit warm-starts from the previous frame's
+    hyperparameters (``cfg.warm_iterations`` Adam steps instead of ``cfg.iterations``).
+    """
+
+    def __init__(self, config: SGPConfig | None = None) -> None:
+        self.config = config or SGPConfig()
+        if self.config.kernel not in KERNELS:
+            raise ConfigError(
+                f"sgp.kernel: unknown kernel {self.config.kernel!r} (known: {', '.join(KERNELS)})"
+            )
+        self._model: SGPRModel | None = None
+        self._optimizer: torch.optim.Optimizer | None = None
+        self._mll: gpytorch.mlls.ExactMarginalLogLikelihood | None = None
+        self._posterior: dict[str, torch.Tensor] | None = None
+        self.hyperparameters: Hyperparameters | None = None
+        self.fit_info: dict[str, float | int | bool] = {}
+
+    @property
+    def is_fitted(self) -> bool:
+        return self._posterior is not None
+
+    def reset(self) -> None:
+        """Forget the warm start: the next fit starts cold."""
+        self._model = None
+        self._optimizer = None
+        self.hyperparameters = None
+
+    def _default_hyperparameters(self, z: np.ndarray) -> Hyperparameters:
+        c = self.config
+        return Hyperparameters(
+            lengthscale_m=c.initial_lengthscale_m,
+            outputscale_m2=max(float(np.var(z)), c.min_outputscale_m2),
+            noise_m2=c.initial_noise_m2,
+            mean_m=float(np.mean(z)),
+            alpha=1.0 if c.kernel == "rq" else None,
+        )
+
+    def fit(self, points: np.ndarray) -> Hyperparameters:
+        """Fit the model to levelled points (n, 3) in metres; returns the hyperparameters.
+
+        Raises ``FitError`` when fewer than ``min_points`` finite points remain or no
+        hyperparameters (learned, previous or default) give a positive-definite posterior.
+        """
+        with torch_threads(self.config.torch_threads):
+            return self._fit(points)
+
+    def _fit(self, points: np.ndarray) -> Hyperparameters:
+        c = self.config
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) < c.min_points:
+            raise FitError(
+                f"only {len(pts)} finite points, at least {c.min_points} are needed to fit the map"
+            )
+        rng = np.random.default_rng(c.seed)
+        if 0 < c.max_points < len(pts):
+            pts = pts[rng.choice(len(pts), c.max_points, replace=False)]
+        inducing = pts[farthest_point_indices(pts[:, :2], c.inducing_points, rng), :2]
+        x = torch.from_numpy(np.ascontiguousarray(pts[:, :2]))
+        y = torch.from_numpy(np.ascontiguousarray(pts[:, 2]))
+        u = torch.from_numpy(np.ascontiguousarray(inducing))
+
+        warm = self._model is not None and self.hyperparameters is not None
+        start = self.hyperparameters if warm else self._default_hyperparameters(pts[:, 2])
+        learned, steps = self._learn(x, y, u, start, c.warm_iterations if warm else c.iterations)
+        fallback = False
+        for h in dict.fromkeys((learned, start, self._default_hyperparameters(pts[:, 2]))):
+            posterior = self._closed_form(x, y, u, h)
+            if posterior is not None:
+                break
+            fallback = True
+        else:
+            self.reset()
+            raise FitError(f"no positive-definite SGP posterior for {len(pts)} points")
+        self._posterior = posterior
+        self.hyperparameters = h
+        self.fit_info = {
+            "points": len(pts),
+            "inducing": len(u),
+            "steps": steps,
+            "warm": warm,
+            "fallback": fallback,
+        }
+        return h
+
+    def _learn(
+        self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, start: Hyperparameters, steps: int
+    ) -> tuple[Hyperparameters, int]:
+        """Adam on the SGPR bound from ``start``; the last finite iterate survives any failure."""
+        c = self.config
+        model = self._model
+        if model is None or model.covar_module.inducing_points.shape != u.shape:
+            model = SGPRModel(x, y, u, c)
+            model.set_hyperparameters(start)
+            self._mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
+            self._optimizer = torch.optim.Adam(
+                [p for p in model.parameters() if p.requires_grad], lr=c.learning_rate
+            )
+        else:
+            model.set_train_data(x, y, strict=False)
+            model.covar_module.inducing_points.data.copy_(u)
+        self._model = model
+        model.train()
+        best = start
+        done = 0
+        with warnings.catch_warnings(), gpytorch.settings.cholesky_jitter(double_value=c.jitter):
+            warnings.simplefilter("ignore", NumericalWarning)
+            try:
+                for _ in range(steps):
+                    self._optimizer.zero_grad()
+                    loss = -self._mll(model(x), y)
+                    if not torch.isfinite(loss):
+                        break
+                    best = model.hyperparameters()
+                    loss.backward()
+                    self._optimizer.step()
+                    done += 1
+                else:
+                    h = model.hyperparameters()
+                    if all(math.isfinite(v) for v in h.to_dict().values()):
+                        best = h
+            except (RuntimeError, ValueError):
+                pass  # NotPSDError, NaN in Cholesky: keep the last finite iterate
+        model.set_hyperparameters(best)
+        return best, done
+
+    def _closed_form(
+        self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, h: Hyperparameters
+    ) -> dict[str, torch.Tensor] | None:
+        """Factors of the SGPR posterior (see the module docstring), or None if not PD."""
+        if not all(math.isfinite(v) for v in h.to_dict().values()):
+            return None
+        s, sn = h.outputscale_m2, math.sqrt(h.noise_m2)
+        kuu = s * _profile(self.config.kernel, _sq_dist(u, u) / h.lengthscale_m**2, h.alpha)[0]
+        eye = torch.eye(len(u), dtype=torch.float64)
+        for jitter in (self.config.jitter, 1e-5, 1e-4, 1e-3):
+            lu, info = torch.linalg.cholesky_ex(kuu + jitter * s * eye)
+            if info == 0:
+                break
+        else:
+            return None
+        kuf = self._k(u, x, h)
+        a = torch.linalg.solve_triangular(lu, kuf, upper=False) / sn
+        lb, info = torch.linalg.cholesky_ex(eye + a @ a.T)
+        if info != 0:
+            return None
+        v = torch.linalg.solve_triangular(lb, (a @ (y - h.mean_m))[:, None], upper=False) / sn
+        w = torch.linalg.solve_triangular(
+            lu.T, torch.linalg.solve_triangular(lb.T, v, upper=True), upper=True
+        )[:, 0]
+        if not bool(torch.isfinite(w).all()):
+            return None
+        return {"u": u, "lu": lu, "lb": lb, "w": w}
+
+    def _k(self, a: torch.Tensor, b: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
+        d2 = _sq_dist(a, b) / h.lengthscale_m**2
+        return h.outputscale_m2 * _profile(self.config.kernel, d2, h.alpha)[0]
+
+    def predict(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Posterior mean (q,) m, latent variance (q,) m^2 and mean gradient (q, 2) at ``xy``."""
+        with torch_threads(self.config.torch_threads):
+            return self._predict(xy)
+
+    def _predict(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._posterior is None or self.hyperparameters is None:
+            raise FitError("the elevation model has not been fitted")
+        h, p = self.hyperparameters, self._posterior
+        xq = torch.from_numpy(np.ascontiguousarray(np.asarray(xy, dtype=np.float64).reshape(-1, 2)))
+        means, variances, grads = [], [], []
+        for start in range(0, max(len(xq), 1), _PREDICT_CHUNK):
+            xs = xq[start : start + _PREDICT_CHUNK]
+            d2 = _sq_dist(xs, p["u"]) / h.lengthscale_m**2
+            g, dg = _profile(self.config.kernel, d2, h.alpha)
+            ksu = h.outputscale_m2 * g  # (q, m)
+            t1 = torch.linalg.solve_triangular(p["lu"], ksu.T, upper=False)
+            t2 = torch.linalg.solve_triangular(p["lb"], t1, upper=False)
+            means.append(h.mean_m + ksu @ p["w"])
+            variances.append(
+                (h.outputscale_m2 - (t1 * t1).sum(0) + (t2 * t2).sum(0)).clamp_min(0.0)
+            )
+            # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
+            gw = (2.0 * h.outputscale_m2 / h.lengthscale_m**2) * dg * p["w"][None, :]
+            grads.append(xs * gw.sum(1, keepdim=True) - gw @ p["u"])
+        return (
+            torch.cat(means).numpy(),
+            torch.cat(variances).numpy(),
+            torch.cat(grads).numpy(),
+        )

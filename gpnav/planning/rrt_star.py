@@ -1,0 +1,449 @@
+"""RRT* over the local traversability map with footprint checks (paper, Methodology C and D).
+
+Samples are uniform in the map's extent; with probability ``goal_bias`` the sample is the goal
+(or, for a goal outside the map, the point where the ray from the map centre to the goal leaves the
+map). A node is lifted to 3D with the elevation map, z_n = M_h[x_n, y_n]. The new node is steered
+at most ``step_m`` from its nearest extendable node n_l, and the segment n_l -> n_new is resampled
+at no more than the map resolution; each sample is the centre of a footprint window m_delta
+(``robot.planner_footprint_cells``), where n_coll counts the cells with tau > tau_crit:
+
+* all samples n_coll = 0: traversable. If the window at n_new leaves the map, n_new is a frontier
+  node (V_F): it joins the tree as a leaf that is never extended.
+* some sample n_coll > coll_max: an edge node (V_E), kept for output, not added to the tree (that
+  branch stops). It is placed at the first sample whose n_coll exceeds coll_max, i.e. where the
+  footprint enters the non-traversable area, which is the obstacle boundary.
+* otherwise (0 < n_coll <= coll_max somewhere): rejected, not an edge node.
+
+Choose-parent and rewire use the neighbours within
+
+    r_n = min(near_radius_m, gamma * sqrt(log n / n)),  gamma = 2 sqrt(3/2) sqrt(A / pi)
+
+(Karaman and Frazzoli's RRT* radius for d = 2, A the map area; the nearest node is always a
+candidate). Every neighbour segment is checked with one vectorised look-up. The edge cost is the
+3D length along the terrain (sampled as above) times ``1 + traversability_cost * mean tau``.
+
+After ``iterations`` iterations: if the goal lies in the map and a non-frontier node within
+``goal_tolerance_m`` connects to it feasibly, the path ends exactly at the goal, attached to the
+cheapest such node. Otherwise the sub-goal is
+
+    g* = argmin_{n_i in V_F} alpha1 D(n_i) + alpha2 E(n_i),
+    D = norm(||G - n_i||),  E = norm(|r - ||n_i - c|||),
+
+with r half the map width, c the map centre (the robot in a gpnav map) and norm the min-max
+normalisation over V_F (v - min) / (max - min), 0 when all values are equal. With neither a path
+nor a frontier node the status is "no traversable path". With ``shortcut`` the path is shortened
+greedily (from each waypoint, the farthest later one reachable by a feasible straight segment) and
+resampled at ``step_m``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gpnav.config import PlannerConfig, RobotProfile
+from gpnav.errors import InputError
+from gpnav.mapping.local_map import LocalMap
+from gpnav.planning.footprint import FootprintGrid
+
+STATUS_GOAL = "goal"
+STATUS_SUBGOAL = "subgoal"
+STATUS_NONE = "no traversable path"
+
+_FAR = 1e18  # coordinate of nodes that may not be extended (frontier nodes) in the nearest query
+
+
+@dataclass
+class PlanResult:
+    """One planning query. Arrays are in the map frame: x, y, z in m."""
+
+    status: str  # "goal" | "subgoal" | "no traversable path"
+    waypoints: np.ndarray  # (K, 3) from the robot (first) to the goal / sub-goal (last)
+    goal_reached: bool
+    subgoal: np.ndarray | None  # (3,)
+    frontier_nodes: np.ndarray  # (F, 3)
+    edge_nodes: np.ndarray  # (E, 3)
+    nodes: np.ndarray  # (N, 3) the tree
+    parents: np.ndarray  # (N,) index of each node's parent, -1 for the root
+    iterations: int
+    tree_size: int
+    cost: float  # cost of the returned path (inf without one)
+    max_traversability: float  # max tau of the cells under the path's centre line (nan without)
+    time_s: float
+    seed: int
+    edge_parents: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def ok(self) -> bool:
+        """True with a path to the goal or a sub-goal."""
+        return self.status != STATUS_NONE
+
+
+def _segment_cells(
+    grid: FootprintGrid, ax: np.ndarray, ay: np.ndarray, bx: float | np.ndarray, by, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cells and n_coll of segments a -> b sampled at fractions ``t`` (spacing <= resolution).
+
+    Returns the flat cell index of every sample and its n_coll, both (k, len(t)). Two samples at
+    most one cell apart in x and in y may still cut the corner of a third cell when both indices
+    change; the n_coll of a sample therefore also takes the two cells of that corner, so every cell
+    the centre line passes is checked (conservative by at most one cell at such corners). End
+    points are clamped to the map's extent (in cell units), so every sample is inside it.
+    """
+    g = grid.geometry
+    inv = 1.0 / g.resolution_m
+    au = np.minimum(np.maximum((ax - g.origin_xy[0]) * inv + 0.5, 0.0), g.width)
+    av = np.minimum(np.maximum((ay - g.origin_xy[1]) * inv + 0.5, 0.0), g.height)
+    bu = np.minimum(np.maximum((bx - g.origin_xy[0]) * inv + 0.5, 0.0), g.width)
+    bv = np.minimum(np.maximum((by - g.origin_xy[1]) * inv + 0.5, 0.0), g.height)
+    col = (au[:, None] + (bu - au)[:, None] * t).astype(np.int64)
+    row = (av[:, None] + (bv - av)[:, None] * t).astype(np.int64) * grid.stride
+    idx = row + col
+    counts = grid.counts
+    n_coll = counts[idx]
+    corner = np.maximum(counts[row[:, :-1] + col[:, 1:]], counts[row[:, 1:] + col[:, :-1]])
+    np.maximum(n_coll[:, 1:], corner, out=n_coll[:, 1:])
+    return idx, n_coll
+
+
+def _segment_cost(
+    grid: FootprintGrid, idx: np.ndarray, length_xy: np.ndarray, tau_weight: float
+) -> np.ndarray:
+    """3D length along the terrain of segments sampled at ``idx`` (k, S), with the tau term."""
+    z = grid.elevation[idx]
+    h = length_xy / (idx.shape[1] - 1)
+    dz = z[:, 1:] - z[:, :-1]
+    length = np.sqrt((h * h)[:, None] + dz * dz).sum(axis=1)
+    if tau_weight:
+        length = length * (1.0 + tau_weight * grid.traversability[idx].mean(axis=1))
+    return length
+
+
+def _samples_for(length_m: float, resolution_m: float) -> np.ndarray:
+    """Fractions 0..1 that resample a segment of ``length_m`` at no more than the resolution."""
+    return np.linspace(0.0, 1.0, max(int(math.ceil(length_m / (0.999 * resolution_m))), 1) + 1)
+
+
+def _check_segments(
+    grid: FootprintGrid, a: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Feasibility (all n_coll = 0) and cost of segments a[i] -> b[i] of any length (k, 2)."""
+    length = np.hypot(*(b - a).T)
+    t = _samples_for(float(length.max(initial=0.0)), grid.geometry.resolution_m)
+    idx, n_coll = _segment_cells(grid, a[:, 0], a[:, 1], b[:, 0], b[:, 1], t)
+    return (n_coll == 0).all(axis=1), idx
+
+
+class _Tree:
+    """Preallocated node arrays of one RRT* run."""
+
+    def __init__(self, capacity: int, start_xy: np.ndarray, start_z: float) -> None:
+        self.x = np.empty(capacity)
+        self.y = np.empty(capacity)
+        self.z = np.empty(capacity)
+        self.ex = np.full(capacity, _FAR)  # coordinates for the nearest query
+        self.ey = np.full(capacity, _FAR)
+        self.cost = np.empty(capacity)
+        self.parent = np.full(capacity, -1, dtype=np.int64)
+        self.frontier = np.zeros(capacity, dtype=bool)
+        self.children: list[list[int]] = [[] for _ in range(capacity)]
+        self.x[0], self.y[0], self.z[0] = start_xy[0], start_xy[1], start_z
+        self.ex[0], self.ey[0] = start_xy
+        self.cost[0] = 0.0
+        self.n = 1
+
+    def add(self, x: float, y: float, z: float, parent: int, cost: float, frontier: bool) -> int:
+        i = self.n
+        self.x[i], self.y[i], self.z[i] = x, y, z
+        if not frontier:
+            self.ex[i], self.ey[i] = x, y
+        self.frontier[i] = frontier
+        self.parent[i] = parent
+        self.cost[i] = cost
+        self.children[parent].append(i)
+        self.n += 1
+        return i
+
+    def rewire(self, node: int, new_parent: int, new_cost: float) -> None:
+        """Hang ``node`` under ``new_parent`` and lower the cost of its whole subtree."""
+        self.children[self.parent[node]].remove(node)
+        self.children[new_parent].append(node)
+        self.parent[node] = new_parent
+        delta = self.cost[node] - new_cost
+        stack = [node]
+        while stack:
+            j = stack.pop()
+            self.cost[j] -= delta
+            stack.extend(self.children[j])
+
+    def path_to(self, node: int) -> np.ndarray:
+        """(K, 2) from the root to ``node``."""
+        chain = []
+        while node >= 0:
+            chain.append(node)
+            node = int(self.parent[node])
+        chain.reverse()
+        return np.stack([self.x[chain], self.y[chain]], axis=1)
+
+
+def _goal_sample(geometry, goal: np.ndarray, goal_in_map: bool) -> np.ndarray:
+    """The goal, or where the ray from the map centre to the goal leaves the map."""
+    if goal_in_map:
+        return goal
+    xmin, xmax, ymin, ymax = geometry.extent_m
+    centre = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2])
+    d = goal - centre
+    half = np.array([(xmax - xmin) / 2, (ymax - ymin) / 2]) * (1.0 - 1e-6)
+    scale = np.min(half / np.maximum(np.abs(d), 1e-12))
+    return centre + d * min(scale, 1.0)
+
+
+def _grow(
+    grid: FootprintGrid,
+    tree: _Tree,
+    goal_sample: np.ndarray,
+    planner: PlannerConfig,
+    rng: np.random.Generator,
+) -> tuple[list[tuple[float, float, float]], list[int]]:
+    """Run the RRT* iterations; returns the edge nodes and their parents."""
+    g = grid.geometry
+    xmin, xmax, ymin, ymax = g.extent_m
+    n_iter = int(planner.iterations)
+    span = np.array([xmax - xmin, ymax - ymin]) * (1.0 - 1e-9)
+    samples = rng.random((n_iter, 2)) * span + np.array([xmin, ymin])
+    biased = rng.random(n_iter) < planner.goal_bias
+    samples[biased] = goal_sample
+    step = float(planner.step_m)
+    radius_max = float(planner.near_radius_m)
+    t = _samples_for(max(step, radius_max), g.resolution_m)
+    gamma = 2.0 * math.sqrt(1.5) * math.sqrt((xmax - xmin) * (ymax - ymin) / math.pi)
+    coll_max = int(planner.coll_max)
+    tau_weight = float(planner.traversability_cost)
+    border, elevation = grid.border, grid.elevation
+    edges: list[tuple[float, float, float]] = []
+    edge_parents: list[int] = []
+    x, y, ex, ey, cost = tree.x, tree.y, tree.ex, tree.ey, tree.cost
+    for sx, sy in samples.tolist():
+        n = tree.n
+        dx = ex[:n] - sx
+        dy = ey[:n] - sy
+        d2 = dx * dx + dy * dy
+        i_near = int(d2.argmin())
+        dn = math.sqrt(d2[i_near])
+        if dn < 1e-9:
+            continue
+        if dn > step:
+            f = step / dn
+            nx = x[i_near] + (sx - x[i_near]) * f
+            ny = y[i_near] + (sy - y[i_near]) * f
+        else:
+            nx, ny = sx, sy
+        r = min(radius_max, gamma * math.sqrt(math.log(n + 1) / (n + 1)))
+        ax = x[:n] - nx
+        ay = y[:n] - ny
+        da2 = ax * ax + ay * ay
+        in_range = da2 <= r * r
+        in_range[i_near] = True
+        near = in_range.nonzero()[0]
+        idx, n_coll = _segment_cells(grid, x[near], y[near], nx, ny, t)
+        worst = n_coll.max(axis=1)
+        j0 = int(np.searchsorted(near, i_near))
+        if worst[j0] > coll_max:
+            first = int(np.argmax(n_coll[j0] > coll_max))
+            k = idx[j0, first]
+            fx = x[i_near] + (nx - x[i_near]) * t[first]
+            fy = y[i_near] + (ny - y[i_near]) * t[first]
+            edges.append((fx, fy, float(elevation[k])))
+            edge_parents.append(i_near)
+            continue
+        if worst[j0] > 0:
+            continue
+        is_frontier = bool(border[idx[j0, -1]])
+        seg = _segment_cost(grid, idx, np.sqrt(da2[near]), tau_weight)
+        feasible = worst == 0
+        through = np.where(feasible & ~tree.frontier[near], cost[near] + seg, np.inf)
+        jb = int(through.argmin())
+        c_new = float(through[jb])
+        new = tree.add(nx, ny, float(elevation[idx[j0, -1]]), int(near[jb]), c_new, is_frontier)
+        if is_frontier:
+            continue
+        better = feasible & (c_new + seg < cost[near] - 1e-12)
+        better[jb] = False
+        for j in np.flatnonzero(better).tolist():
+            tree.rewire(int(near[j]), new, c_new + float(seg[j]))
+    return edges, edge_parents
+
+
+def _connect_goal(
+    grid: FootprintGrid, tree: _Tree, goal: np.ndarray, tolerance_m: float, tau_weight: float
+) -> int | None:
+    """The cheapest non-frontier node within ``tolerance_m`` with a feasible segment to the goal."""
+    n = tree.n
+    d = np.hypot(tree.x[:n] - goal[0], tree.y[:n] - goal[1])
+    cand = np.flatnonzero((d <= tolerance_m) & ~tree.frontier[:n])
+    if cand.size == 0:
+        return None
+    a = np.stack([tree.x[cand], tree.y[cand]], axis=1)
+    feasible, idx = _check_segments(grid, a, np.broadcast_to(goal, a.shape))
+    total = np.where(
+        feasible, tree.cost[cand] + _segment_cost(grid, idx, d[cand], tau_weight), np.inf
+    )
+    best = int(total.argmin())
+    return int(cand[best]) if np.isfinite(total[best]) else None
+
+
+def select_subgoal(
+    frontier_xy: np.ndarray,
+    goal_xy: np.ndarray,
+    centre_xy: np.ndarray,
+    radius_m: float,
+    alpha_distance: float,
+    alpha_edge: float,
+) -> int:
+    """Index of g* = argmin alpha1 D + alpha2 E over the frontier nodes (F, 2), D and E min-max
+    normalised over them (see the module docstring)."""
+
+    def norm(v: np.ndarray) -> np.ndarray:
+        span = v.max() - v.min()
+        return (v - v.min()) / span if span > 0 else np.zeros_like(v)
+
+    dist_goal = np.hypot(*(goal_xy - frontier_xy).T)
+    dist_circle = np.abs(radius_m - np.hypot(*(frontier_xy - centre_xy).T))
+    return int(np.argmin(alpha_distance * norm(dist_goal) + alpha_edge * norm(dist_circle)))
+
+
+def _shortcut(grid: FootprintGrid, path: np.ndarray) -> np.ndarray:
+    """Greedy shortcut: from each kept point, jump to the farthest later point in sight."""
+    keep = [0]
+    i = 0
+    while i < len(path) - 1:
+        later = path[i + 1 :]
+        feasible, _ = _check_segments(grid, np.broadcast_to(path[i], later.shape), later)
+        i = i + 1 + int(np.flatnonzero(feasible)[-1]) if feasible.any() else i + 1
+        keep.append(i)
+    return path[keep]
+
+
+def _densify(path: np.ndarray, step_m: float) -> np.ndarray:
+    """Resample a polyline so that no piece is longer than ``step_m``; keeps its vertices."""
+    pieces = [path[:1]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        k = max(int(math.ceil(np.hypot(*(b - a)) / step_m)), 1)
+        pieces.append(a + (b - a) * np.arange(1, k + 1)[:, None] / k)
+    return np.concatenate(pieces)
+
+
+def _path_metrics(grid: FootprintGrid, path: np.ndarray, tau_weight: float) -> tuple[float, float]:
+    """Cost and max traversability under the centre line of a polyline (K, 2), K >= 1."""
+    if len(path) < 2:
+        return 0.0, float(grid.traversability[grid.flat_index(path[:, 0], path[:, 1])].max())
+    a, b = path[:-1], path[1:]
+    _, idx = _check_segments(grid, a, b)
+    cost = float(_segment_cost(grid, idx, np.hypot(*(b - a).T), tau_weight).sum())
+    return cost, float(grid.traversability[idx].max())
+
+
+def plan_path(
+    local_map: LocalMap,
+    goal_xy: tuple[float, float],
+    planner: PlannerConfig,
+    robot: RobotProfile,
+    start_xy: tuple[float, float] = (0.0, 0.0),
+    seed: int | None = None,
+) -> PlanResult:
+    """Plan from ``start_xy`` towards ``goal_xy`` (both map frame, m) on ``local_map``.
+
+    Uses the layers ``traversability`` and ``elevation``. The same seed gives the same plan;
+    ``seed=None`` takes ``planner.seed``. Never raises for an infeasible query: the status says
+    "no traversable path" instead.
+    """
+    t0 = time.perf_counter()
+    seed = int(planner.seed if seed is None else seed)
+    goal = np.asarray(goal_xy, dtype=float).reshape(-1)
+    start = np.asarray(start_xy, dtype=float).reshape(-1)
+    if goal.shape != (2,) or not np.all(np.isfinite(goal)):
+        raise InputError(f"goal must be two finite numbers, got {goal_xy!r}")
+    if start.shape != (2,) or not np.all(np.isfinite(start)):
+        raise InputError(f"start must be two finite numbers, got {start_xy!r}")
+    missing = [k for k in ("traversability", "elevation") if k not in local_map.layers]
+    if missing:
+        raise InputError(f"map has no {', '.join(missing)} layer")
+    if planner.iterations < 0 or planner.step_m <= 0 or robot.planner_footprint_cells < 1:
+        raise InputError("planner needs iterations >= 0, step_m > 0 and a footprint >= 1 cell")
+    g = local_map.geometry
+    grid = FootprintGrid.build(
+        g,
+        local_map["traversability"],
+        local_map["elevation"],
+        planner.tau_crit,
+        robot.planner_footprint_cells,
+        free_xy=tuple(start) if planner.clear_start_footprint else None,
+    )
+    rng = np.random.default_rng(seed)
+    goal_in_map = bool(g.contains(goal))
+    start_in_map = bool(g.contains(start))
+    start_z = (
+        float(grid.elevation[grid.flat_index(start[:1], start[1:])][0]) if start_in_map else 0.0
+    )
+    tree = _Tree(int(planner.iterations) + 1, start, start_z)
+    edges: list[tuple[float, float, float]] = []
+    edge_parents: list[int] = []
+    if start_in_map and grid.counts[grid.flat_index(start[:1], start[1:])][0] == 0:
+        edges, edge_parents = _grow(grid, tree, _goal_sample(g, goal, goal_in_map), planner, rng)
+    n = tree.n
+    nodes = np.stack([tree.x[:n], tree.y[:n], tree.z[:n]], axis=1)
+    frontier_idx = np.flatnonzero(tree.frontier[:n])
+    tau_weight = float(planner.traversability_cost)
+
+    status, path, subgoal = STATUS_NONE, np.zeros((0, 2)), None
+    goal_parent = (
+        _connect_goal(grid, tree, goal, planner.goal_tolerance_m, tau_weight)
+        if goal_in_map and start_in_map
+        else None
+    )
+    if goal_parent is not None:
+        status, path = STATUS_GOAL, tree.path_to(goal_parent)
+        if np.hypot(*(path[-1] - goal)) > 1e-9 or len(path) == 1:
+            path = np.vstack([path, goal])
+    elif frontier_idx.size:
+        xmin, xmax, ymin, ymax = g.extent_m
+        best = frontier_idx[
+            select_subgoal(
+                nodes[frontier_idx, :2],
+                goal,
+                np.array([(xmin + xmax) / 2, (ymin + ymax) / 2]),
+                g.width * g.resolution_m / 2,
+                planner.alpha_distance,
+                planner.alpha_edge,
+            )
+        ]
+        status, path, subgoal = STATUS_SUBGOAL, tree.path_to(int(best)), nodes[best].copy()
+
+    cost, max_tau = math.inf, math.nan
+    waypoints = np.zeros((0, 3))
+    if len(path):
+        if planner.shortcut and len(path) > 2:
+            path = _densify(_shortcut(grid, path), planner.step_m)
+        cost, max_tau = _path_metrics(grid, path, tau_weight)
+        z = grid.elevation[grid.flat_index(path[:, 0], path[:, 1])]
+        waypoints = np.column_stack([path, z])
+    return PlanResult(
+        status=status,
+        waypoints=waypoints,
+        goal_reached=status == STATUS_GOAL,
+        subgoal=subgoal,
+        frontier_nodes=nodes[frontier_idx],
+        edge_nodes=np.asarray(edges, dtype=float).reshape(-1, 3),
+        nodes=nodes,
+        parents=tree.parent[:n].copy(),
+        iterations=int(planner.iterations),
+        tree_size=int(n),
+        cost=cost,
+        max_traversability=max_tau,
+        time_s=time.perf_counter() - t0,
+        seed=seed,
+        edge_parents=np.asarray(edge_parents, dtype=np.int64),
+    )

@@ -1,0 +1,258 @@
+"""Figure functions of the report, each drawing into a matplotlib ``ax`` it is given.
+
+Fig. 2 style: ``draw_environment_paths`` (contour map of an environment with trial paths).
+Fig. 4 style: ``draw_velocity``. Fig. 5 style: ``draw_attitude`` (roll or pitch with the robot's
+limit). Stage times: ``draw_stage_times``. Fig. 3's panel (a): ``draw_terrain_window`` (the ground
+truth under the local map). Figures are ``matplotlib.figure.Figure`` objects, never pyplot, so the
+Agg canvas renders them without a display and no global state is touched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from matplotlib.ticker import ScalarFormatter
+
+from gpnav.grid import GridGeometry, map_to_world_xy
+from gpnav.simulation.terrain import Terrain
+
+FAILED_COLOUR = "#d62728"
+START_COLOUR = "#2ca02c"
+GOAL_COLOUR = "#ff7f0e"
+METHOD_COLOURS = ("#1f4e9c", "#7b3294", "#008080", "#8c564b", "#e377c2", "#17becf")
+
+
+@dataclass
+class TrialSeries:
+    """One trial's recorded trajectory, labelled for plotting."""
+
+    label: str  # method / localisation, for legends
+    trial: int
+    success: bool
+    end_reason: str
+    arrays: dict[str, np.ndarray]  # t (s), x, y (m), roll, pitch (rad), v (m/s) ...
+
+    def get(self, name: str) -> np.ndarray:
+        return np.asarray(self.arrays[name], dtype=float)
+
+
+def label_colours(labels: list[str]) -> dict[str, str]:
+    """A fixed colour per label (method), in first-seen order."""
+    out: dict[str, str] = {}
+    for lab in labels:
+        if lab not in out:
+            out[lab] = METHOD_COLOURS[len(out) % len(METHOD_COLOURS)]
+    return out
+
+
+def terrain_window(
+    terrain: Terrain, bounds_xy: tuple[float, float, float, float], cell_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """X, Y, Z (m) of the terrain sampled on a regular grid over ``bounds_xy`` (xmin, xmax, ymin,
+    ymax), at most ``cell_m`` apart."""
+    xmin, xmax, ymin, ymax = bounds_xy
+    nx = max(2, int(np.ceil((xmax - xmin) / cell_m)) + 1)
+    ny = max(2, int(np.ceil((ymax - ymin) / cell_m)) + 1)
+    xs, ys = np.meshgrid(np.linspace(xmin, xmax, nx), np.linspace(ymin, ymax, ny))
+    return xs, ys, terrain.height(xs, ys)
+
+
+def draw_environment_paths(
+    ax: Any,
+    terrain: Terrain | None,
+    series: list[TrialSeries],
+    tasks: list[tuple[str, tuple[float, float], tuple[float, float]]] = (),
+    title: str = "",
+    contour_step_m: float = 0.25,
+) -> None:
+    """Topographic map (filled contours every ``contour_step_m``, elevation colour bar) of the
+    whole terrain with every trial's (x, y) path.
+
+    Successful trials are solid lines in their method's colour; failed ones dashed red, ending in a
+    cross. Each task in ``tasks`` (name, start, goal) gets a green start circle and an orange goal
+    star, labelled with its name. Without a terrain only the paths are drawn.
+    """
+    colours = label_colours([s.label for s in series])
+    if terrain is not None:
+        xs, ys, zs = terrain_window(terrain, terrain.bounds_xy, cell_m=0.15)
+        zmin, zmax = float(np.min(zs)), float(np.max(zs))
+        levels = np.arange(np.floor(zmin / contour_step_m), np.ceil(zmax / contour_step_m) + 1)
+        levels = levels * contour_step_m if levels.size > 2 else np.linspace(zmin, zmax + 1e-6, 5)
+        filled = ax.contourf(xs, ys, zs, levels=levels, cmap="gist_earth", alpha=0.9)
+        ax.contour(xs, ys, zs, levels=levels, colors="k", linewidths=0.3, alpha=0.5)
+        ax.figure.colorbar(filled, ax=ax, label="elevation (m)", shrink=0.85)
+    seen: set[str] = set()
+    for s in series:
+        x, y = s.get("x"), s.get("y")
+        if s.success:
+            name = s.label if s.label not in seen else None
+            seen.add(s.label)
+            ax.plot(x, y, "-", color=colours[s.label], lw=1.2, alpha=0.85, label=name)
+        else:
+            name = "failed" if "failed" not in seen else None
+            seen.add("failed")
+            ax.plot(x, y, "--", color=FAILED_COLOUR, lw=1.2, alpha=0.9, label=name)
+            ax.plot(x[-1:], y[-1:], "x", color=FAILED_COLOUR, ms=7, mew=2)
+    for i, (name, start, goal) in enumerate(tasks):
+        ax.plot(
+            *start,
+            "o",
+            color=START_COLOUR,
+            mec="k",
+            ms=9,
+            zorder=5,
+            label="start" if i == 0 else None,
+        )
+        ax.plot(
+            *goal,
+            "*",
+            color=GOAL_COLOUR,
+            mec="k",
+            ms=14,
+            zorder=5,
+            label="goal" if i == 0 else None,
+        )
+        for xy, tag in ((start, "start"), (goal, "goal")):
+            ax.annotate(
+                f"{name} {tag}", xy, xytext=(5, 5), textcoords="offset points", fontsize=7, zorder=6
+            )
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=7, framealpha=0.85)
+
+
+def draw_velocity(ax: Any, series: list[TrialSeries], title: str = "") -> None:
+    """Linear velocity over time of every trial (Fig. 4 style); failed trials dashed red."""
+    colours = label_colours([s.label for s in series])
+    seen: set[str] = set()
+    for s in series:
+        colour = colours[s.label] if s.success else FAILED_COLOUR
+        name = s.label if s.success else "failed"
+        ax.plot(
+            s.get("t"),
+            s.get("v"),
+            "-" if s.success else "--",
+            color=colour,
+            lw=0.9,
+            alpha=0.75,
+            label=None if name in seen else name,
+        )
+        seen.add(name)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("v (m/s)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if seen:
+        ax.legend(loc="best", fontsize=7)
+
+
+def draw_attitude(
+    ax: Any, series: list[TrialSeries], angle: str, limit_rad: float, title: str = ""
+) -> None:
+    """``angle`` ("roll" or "pitch") over time of every trial, with the robot's limit +-limit_rad
+    drawn as dashed lines (Fig. 5 style)."""
+    colours = label_colours([s.label for s in series])
+    seen: set[str] = set()
+    for s in series:
+        colour = colours[s.label] if s.success else FAILED_COLOUR
+        name = s.label if s.success else "failed"
+        ax.plot(
+            s.get("t"),
+            s.get(angle),
+            "-" if s.success else "--",
+            color=colour,
+            lw=0.8,
+            alpha=0.7,
+            label=None if name in seen else name,
+        )
+        seen.add(name)
+    for sign in (1, -1):
+        ax.axhline(
+            sign * limit_rad,
+            color="k",
+            ls="--",
+            lw=1.0,
+            label=f"limit ±{limit_rad:.3f} rad" if sign == 1 else None,
+        )
+    ax.set_ylim(-1.15 * limit_rad, 1.15 * limit_rad)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"{angle} (rad)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=7)
+
+
+def draw_stage_times(ax: Any, samples_ms: dict[str, np.ndarray], title: str = "") -> None:
+    """Distribution of each pipeline stage's time (ms) as box plots, one per stage, with the
+    sample count under each name. Stages with only summary statistics give one-point boxes."""
+    names = list(samples_ms)
+    data = [np.asarray(samples_ms[n], dtype=float) for n in names]
+    ax.boxplot(
+        data,
+        orientation="horizontal",
+        showfliers=True,
+        widths=0.6,
+        medianprops={"color": "#d62728", "lw": 1.5},
+    )
+    ax.set_yticks(
+        np.arange(1, len(names) + 1),
+        [f"{n}\n(n={d.size})" for n, d in zip(names, data, strict=True)],
+        fontsize=8,
+    )
+    ax.invert_yaxis()  # first stage on top
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.set_xlabel("time (ms, log scale)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, axis="x", which="both")
+
+
+def draw_terrain_window(
+    ax: Any,
+    terrain: Terrain,
+    pose: np.ndarray,
+    geometry: GridGeometry,
+    title: str = "(a) terrain around the robot",
+) -> None:
+    """The ground-truth terrain under a local map (map frame axes: x ahead, y left), relative to
+    the robot's ground height, with hill shading and a colour bar in m."""
+    xs, ys = geometry.cell_centres()
+    world = map_to_world_xy(np.stack([xs, ys], axis=-1), np.asarray(pose, dtype=float))
+    z = terrain.height(world[..., 0], world[..., 1])
+    z = z - float(terrain.height(np.asarray(pose[0]), np.asarray(pose[1])))
+    gy, gx = np.gradient(z, geometry.resolution_m)
+    shade = _hillshade(gx, gy)
+    im = ax.imshow(z, origin="lower", extent=geometry.extent_m, cmap="gist_earth")
+    ax.imshow(shade, origin="lower", extent=geometry.extent_m, cmap="gray", alpha=0.35)
+    ax.plot(0, 0, "s", color="k", ms=6)
+    ax.figure.colorbar(im, ax=ax, label="height rel. robot (m)", shrink=0.85)
+    ax.set_xlabel("x ahead (m)")
+    ax.set_ylabel("y left (m)")
+    ax.set_title(title, fontsize=9)
+
+
+def draw_elevation_surface(
+    ax: Any, elevation: np.ndarray, geometry: GridGeometry, title: str = "(a) elevation surface"
+) -> None:
+    """Hill-shaded elevation map as a stand-in for panel (a) when no ground truth is known."""
+    gy, gx = np.gradient(np.nan_to_num(elevation), geometry.resolution_m)
+    ax.imshow(_hillshade(gx, gy), origin="lower", extent=geometry.extent_m, cmap="gray")
+    ax.plot(0, 0, "s", color="k", ms=6)
+    ax.set_xlabel("x ahead (m)")
+    ax.set_ylabel("y left (m)")
+    ax.set_title(title, fontsize=9)
+
+
+def _hillshade(
+    gx: np.ndarray, gy: np.ndarray, azimuth_deg: float = 315.0, altitude_deg: float = 45.0
+) -> np.ndarray:
+    """Lambertian shading in [0, 1] of a surface with gradient (gx, gy), light from the NW."""
+    az, alt = np.radians(azimuth_deg), np.radians(altitude_deg)
+    slope = np.arctan(np.hypot(gx, gy))
+    aspect = np.arctan2(-gx, gy)
+    shade = np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect)
+    return np.clip(shade, 0.0, 1.0)

@@ -1,0 +1,385 @@
+"""Build the figure-style report of a set of run folders (``gpnav report``).
+
+``build_report`` reads every run (trial, map and plan folders), draws Table I and the method
+comparison, the Fig. 2-5 style figures and the stage-time distributions, and writes into
+``out_dir``: ``report.html`` (self-contained, PNGs embedded as base64), ``report.md``,
+``report.json`` (inputs, gpnav version, files, what was skipped), ``figures/NAME.png|pdf`` and
+``tables/NAME.csv|md|tex``. A figure whose data a folder lacks is skipped and the report says so.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gpnav import __version__
+from gpnav.atomic import write_bytes, write_json, write_text, write_with
+from gpnav.config import RobotProfile
+from gpnav.errors import InputError
+from gpnav.reporting import figures as F
+from gpnav.reporting.runs import (
+    RunSet,
+    TrialRun,
+    as_bool,
+    discover_runs,
+    load_runs,
+)
+from gpnav.reporting.tables import Table, method_comparison, table_one, write_table
+from gpnav.simulation.terrain import Terrain
+
+DPI = 130
+
+
+@dataclass
+class FigureItem:
+    """A rendered figure: file stem, caption and the PNG bytes embedded in the HTML."""
+
+    name: str
+    title: str
+    caption: str
+    png: bytes
+
+
+@dataclass
+class Section:
+    """A report section: its figures, tables and notes (what was skipped and why)."""
+
+    title: str
+    figures: list[FigureItem] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class ReportResult:
+    """What ``build_report`` wrote."""
+
+    out_dir: Path
+    html: Path
+    markdown: Path
+    figures: list[Path]
+    tables: list[Path]
+    skipped: list[str]
+    runs: list[Path]
+
+
+class ReportBuilder:
+    """Collects sections and writes each figure (PNG + PDF) as it is made."""
+
+    def __init__(self, out_dir: Path) -> None:
+        from matplotlib.figure import Figure
+
+        self._figure_cls = Figure
+        self.out_dir = out_dir
+        self.sections: list[Section] = []
+        self.figure_paths: list[Path] = []
+        self.table_paths: list[Path] = []
+
+    def section(self, title: str) -> Section:
+        s = Section(title)
+        self.sections.append(s)
+        return s
+
+    def new_figure(self, width_in: float, height_in: float) -> Any:
+        return self._figure_cls(figsize=(width_in, height_in), layout="constrained")
+
+    def add_figure(self, section: Section, fig: Any, name: str, title: str, caption: str) -> None:
+        """Save ``fig`` as figures/NAME.png and .pdf and add it to ``section``."""
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI)
+        png = buf.getvalue()
+        png_path = self.out_dir / "figures" / f"{name}.png"
+        pdf_path = png_path.with_suffix(".pdf")
+        write_bytes(png_path, png)
+        fig.set_layout_engine("none")  # keep the layout the PNG got; do not solve it again
+        write_with(pdf_path, lambda tmp: fig.savefig(tmp, format="pdf"))
+        self.figure_paths += [png_path, pdf_path]
+        section.figures.append(FigureItem(name, title, caption, png))
+
+    def add_table(self, section: Section, table: Table) -> None:
+        self.table_paths += write_table(table, self.out_dir / "tables")
+        section.tables.append(table)
+
+    @property
+    def skipped(self) -> list[str]:
+        return [f"{s.title}: {n}" for s in self.sections for n in s.notes]
+
+
+def resolve_terrain(spec: str | Path | None) -> Terrain | None:
+    """A terrain from an environment name (A, B), ``sample`` (the sample data's terrain) or a
+    terrain file (DEM or mesh, via the loaders); None for None."""
+    if spec is None:
+        return None
+    text = str(spec)
+    if text.lower() == "sample":
+        from gpnav.ingest.sample import sample_terrain
+
+        return sample_terrain()
+    if text.upper() in ("A", "B"):
+        from gpnav.simulation.environments import environment
+
+        return environment(text)
+    from gpnav.simulation.loaders import load_terrain
+
+    return load_terrain(Path(text))
+
+
+def _trial_terrain(run: TrialRun, cache: dict[str, Terrain | None]) -> Terrain | None:
+    """The terrain a trial ran on: its summary's terrain file, else its environment."""
+    spec = run.summary.get("terrain") or run.summary.get("terrain_path") or run.summary.get("env")
+    if not spec:
+        return None
+    key = str(spec)
+    if key not in cache:
+        try:
+            cache[key] = resolve_terrain(key)
+        except InputError:
+            cache[key] = None
+    return cache[key]
+
+
+def _xy(value: Any) -> tuple[float, float] | None:
+    if isinstance(value, list | tuple) and len(value) >= 2:
+        return float(value[0]), float(value[1])
+    return None
+
+
+def _label(run: TrialRun, row: dict[str, Any], with_loc: bool) -> str:
+    return run.method_of(row) + (f" / {run.localization_of(row)}" if with_loc else "")
+
+
+def _series(runs: list[TrialRun], section: Section, what: str) -> list[F.TrialSeries]:
+    """Every recorded trajectory of ``runs``; trials without one are noted in ``section``."""
+    with_loc = len({r.localization_of(row) for r in runs for row in r.rows}) > 1
+    out: list[F.TrialSeries] = []
+    missing: list[str] = []
+    for run in runs:
+        for row in run.rows:
+            trial = int(row["trial"])
+            arrays = run.trajectory(trial)
+            if arrays is None:
+                missing.append(f"{run.path.name}#{trial}")
+                continue
+            out.append(
+                F.TrialSeries(
+                    _label(run, row, with_loc),
+                    trial,
+                    as_bool(row.get("success", False)),
+                    str(row.get("end_reason", "")),
+                    arrays,
+                )
+            )
+    if missing:
+        shown = ", ".join(missing[:6]) + (" ..." if len(missing) > 6 else "")
+        section.notes.append(f"{what}: no trajectory file for {len(missing)} trial(s): {shown}")
+    return out
+
+
+def _has(series: list[F.TrialSeries], keys: tuple[str, ...]) -> list[F.TrialSeries]:
+    return [s for s in series if all(k in s.arrays for k in keys)]
+
+
+def _robot(run: TrialRun) -> RobotProfile:
+    """The robot profile recorded in a trial's configuration (defaults where absent)."""
+    robot = (run.summary.get("config") or {}).get("robot") or {}
+    defaults = RobotProfile()
+    return RobotProfile(
+        **{k: robot.get(k, getattr(defaults, k)) for k in defaults.__dataclass_fields__}
+    )
+
+
+def safest_trial(series: list[F.TrialSeries]) -> F.TrialSeries | None:
+    """The safest trial: the lowest max|roll| + max|pitch| over the successful trials (over all
+    trials when none succeeded)."""
+    pool = [s for s in series if s.success] or series
+    if not pool:
+        return None
+    score = [float(np.max(np.abs(s.get("roll"))) + np.max(np.abs(s.get("pitch")))) for s in pool]
+    return pool[int(np.argmin(score))]
+
+
+def _by_task(runs: list[TrialRun]) -> dict[tuple[str, str], list[TrialRun]]:
+    out: dict[tuple[str, str], list[TrialRun]] = defaultdict(list)
+    for run in runs:
+        out[(run.env, run.task)].append(run)
+    return dict(sorted(out.items()))
+
+
+def _trial_sections(b: ReportBuilder, runs: list[TrialRun], terrain_override: Terrain | None):
+    tables = b.section("Tables")
+    if not runs:
+        tables.notes.append("Table I and the method comparison: no trial run given")
+    else:
+        b.add_table(tables, table_one(runs))
+        comparison = method_comparison(runs)
+        if comparison is None:
+            tables.notes.append("method comparison: every task has a single method")
+        else:
+            b.add_table(tables, comparison)
+
+    fig2 = b.section("Fig. 2 style: environments with every trial's path")
+    envs: dict[str, list[TrialRun]] = defaultdict(list)
+    for run in runs:
+        envs[run.env].append(run)
+    cache: dict[str, Terrain | None] = {}
+    for env, env_runs in sorted(envs.items()):
+        series = _has(_series(env_runs, fig2, f"env {env}"), ("x", "y"))
+        if not series:
+            fig2.notes.append(f"env {env}: no trajectory with x and y")
+            continue
+        terrain = terrain_override or _trial_terrain(env_runs[0], cache)
+        if terrain is None:
+            fig2.notes.append(f"env {env}: terrain unknown, paths drawn without contours")
+        tasks = []
+        for (_, task), task_runs in _by_task(env_runs).items():
+            start, goal = (
+                _xy(task_runs[0].summary.get("start")),
+                _xy(task_runs[0].summary.get("goal")),
+            )
+            if start is not None and goal is not None:
+                tasks.append((task, start, goal))
+        fig = b.new_figure(7.0, 6.0)
+        names = ", ".join(t for t, _, _ in tasks) or "?"
+        F.draw_environment_paths(
+            fig.add_subplot(), terrain, series, tasks, f"Environment {env}: {names}"
+        )
+        b.add_figure(
+            fig2,
+            fig,
+            f"fig2_env_{env}",
+            f"Environment {env}",
+            f"Topographic map of environment {env} with the path of every trial "
+            f"({len(series)}); solid: successful, dashed red: failed (x marks where it ended).",
+        )
+
+    fig4 = b.section("Fig. 4 style: velocity over time")
+    fig5 = b.section("Fig. 5 style: roll and pitch over time")
+    for (env, task), task_runs in _by_task(runs).items():
+        tag = f"{env}_{task}"
+        series = _series(task_runs, fig4, f"{env}/{task}")
+        vel = _has(series, ("t", "v", "roll", "pitch"))
+        if vel:
+            fig = b.new_figure(10.0, 3.6)
+            ax_all, ax_safe = fig.subplots(1, 2, sharey=True)
+            F.draw_velocity(ax_all, vel, f"{env}/{task}: every trial ({len(vel)})")
+            best = safest_trial(vel)
+            F.draw_velocity(
+                ax_safe, [best], f"{env}/{task}: safest trial (#{best.trial}, {best.label})"
+            )
+            b.add_figure(
+                fig4,
+                fig,
+                f"fig4_velocity_{tag}",
+                f"Velocity, {env}/{task}",
+                "Left: linear velocity of every trial. Right: the safest trial, the successful "
+                "one with the lowest max|roll| + max|pitch|.",
+            )
+        else:
+            fig4.notes.append(f"{env}/{task}: no trajectory with t, v, roll and pitch")
+        att = _has(series, ("t", "roll", "pitch"))
+        if att:
+            robot = _robot(task_runs[0])
+            fig = b.new_figure(10.0, 3.6)
+            ax_r, ax_p = fig.subplots(1, 2)
+            F.draw_attitude(ax_r, att, "roll", robot.roll_limit_rad, f"{env}/{task}: roll")
+            F.draw_attitude(ax_p, att, "pitch", robot.pitch_limit_rad, f"{env}/{task}: pitch")
+            b.add_figure(
+                fig5,
+                fig,
+                f"fig5_attitude_{tag}",
+                f"Roll and pitch, {env}/{task}",
+                f"Roll and pitch of every trial ({len(att)}); dashed: the {robot.name}'s limits "
+                f"(roll {robot.roll_limit_rad} rad, pitch {robot.pitch_limit_rad} rad).",
+            )
+        else:
+            fig5.notes.append(f"{env}/{task}: no trajectory with t, roll and pitch")
+    if not runs:
+        for s in (fig2, fig4, fig5):
+            s.notes.append("no trial run given")
+
+
+def _stage_section(b: ReportBuilder, runs: RunSet) -> None:
+    from gpnav.reporting.timings import stage_samples_ms
+
+    sec = b.section("Time of each pipeline stage")
+    samples, notes = stage_samples_ms(runs)
+    sec.notes += notes
+    if not samples:
+        sec.notes.append("no stage timings in any run")
+        return
+    fig = b.new_figure(8.0, 0.55 * len(samples) + 1.6)
+    F.draw_stage_times(fig.add_subplot(), samples, "Time of each pipeline stage")
+    b.add_figure(
+        sec,
+        fig,
+        "stage_times",
+        "Stage times",
+        "Distribution of the time each stage takes, in ms (box: quartiles, red: median, "
+        "whiskers: 1.5 IQR). Map stages: per frame; trial stages: per trial.",
+    )
+
+
+def build_report(
+    run_dirs: Sequence[str | Path] | None = None,
+    out_dir: str | Path = "reports/report",
+    frame: int | None = None,
+    terrain: str | Path | None = None,
+    reports_root: str | Path = "reports",
+    progress: Callable[[str], None] | None = None,
+) -> ReportResult:
+    """Write the report of ``run_dirs`` (default: every run folder under ``reports_root``) into
+    ``out_dir``. ``frame`` picks the map frame of the Fig. 3 style figure (default: the last);
+    ``terrain`` (A, B, sample or a terrain file) overrides the ground truth of the figures.
+
+    A folder that is no gpnav run raises ``InputError``; so does an empty selection."""
+    out = Path(out_dir)
+    if run_dirs:
+        paths = [Path(p) for p in run_dirs]
+    else:
+        paths = [p for p in discover_runs(reports_root) if p.resolve() != out.resolve()]
+        if not paths:
+            raise InputError(
+                "no gpnav run folders found (run gpnav map, plan or trial)", reports_root
+            )
+    runs = load_runs(paths)
+    terrain_override = resolve_terrain(terrain)
+    b = ReportBuilder(out)
+    step = progress or (lambda _msg: None)
+    step("tables and trial figures")
+    _trial_sections(b, runs.trials, terrain_override)
+    step("map frame figure")
+    from gpnav.reporting.frame_figure import frame_section
+
+    frame_section(b, runs, frame, terrain_override)
+    step("stage times")
+    _stage_section(b, runs)
+    step("HTML and Markdown")
+    from gpnav.reporting.html import render_html, render_markdown
+
+    html_path, md_path = out / "report.html", out / "report.md"
+    write_text(html_path, render_html(b.sections, runs, paths))
+    write_text(md_path, render_markdown(b.sections, runs, paths))
+    write_json(
+        out / "report.json",
+        {
+            "gpnav_version": __version__,
+            "runs": [str(p) for p in paths],
+            "frame": frame,
+            "terrain": None if terrain is None else str(terrain),
+            "figures": [str(p.relative_to(out)) for p in b.figure_paths],
+            "tables": [str(p.relative_to(out)) for p in b.table_paths],
+            "skipped": b.skipped,
+        },
+    )
+    return ReportResult(out, html_path, md_path, b.figure_paths, b.table_paths, b.skipped, paths)
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)

@@ -1,0 +1,201 @@
+"""Run folders written by ``gpnav map``, ``gpnav plan`` and ``gpnav trial``, read for reports.
+
+A folder is recognised by what it holds:
+
+- trial run: ``trials.csv`` (one row a trial), optional ``summary.json`` and ``trajectories/``;
+- map run: ``summary.json`` beside a ``frames/`` folder of ``frame_NNNNNN.npz``;
+- plan run: ``plan.json``.
+
+Anything else is no gpnav run and raises ``InputError``. Reading is tolerant of missing optional
+parts (a trial folder without trajectories still gives its table rows); what a figure needs and a
+folder lacks is left to the report to name.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gpnav.errors import InputError
+
+DEFAULT_METHOD = "gp-rrt"
+DEFAULT_LOCALIZATION = "gt"
+TRUE_WORDS = {"true", "1", "yes", "y", "t"}
+FALSE_WORDS = {"false", "0", "no", "n", "f", ""}
+
+
+@dataclass
+class TrialRun:
+    """A ``gpnav trial`` folder: ``rows`` are trials.csv with numbers parsed (text stays text)."""
+
+    path: Path
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+    trajectory_paths: dict[int, Path]
+
+    @property
+    def env(self) -> str:
+        return str(self.summary.get("env") or "?")
+
+    @property
+    def task(self) -> str:
+        return str(self.summary.get("task") or self.path.name)
+
+    def method_of(self, row: dict[str, Any]) -> str:
+        """The row's method column, else the summary's, else gp-rrt."""
+        return str(row.get("method") or self.summary.get("method") or DEFAULT_METHOD)
+
+    def localization_of(self, row: dict[str, Any]) -> str:
+        return str(
+            row.get("localization") or self.summary.get("localization") or DEFAULT_LOCALIZATION
+        )
+
+    def trajectory(self, trial: int) -> dict[str, np.ndarray] | None:
+        """Arrays of ``trajectories/trial_NNN.npz`` (t, x, y, z, roll, pitch, yaw, v, w ...)."""
+        path = self.trajectory_paths.get(trial)
+        if path is None:
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                return {k: npz[k] for k in npz.files}
+        except Exception as exc:
+            raise InputError(f"unreadable trajectory ({type(exc).__name__})", path) from exc
+
+
+@dataclass
+class MapRun:
+    """A ``gpnav map`` folder: its summary and its frame files in frame order."""
+
+    path: Path
+    summary: dict[str, Any]
+    frame_paths: list[Path]
+
+
+@dataclass
+class PlanRun:
+    """A ``gpnav plan`` folder: the contents of ``plan.json``."""
+
+    path: Path
+    plan: dict[str, Any]
+
+
+@dataclass
+class RunSet:
+    """Every run a report is built from, by kind."""
+
+    trials: list[TrialRun] = field(default_factory=list)
+    maps: list[MapRun] = field(default_factory=list)
+    plans: list[PlanRun] = field(default_factory=list)
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"unreadable JSON ({type(exc).__name__})", path) from exc
+    if not isinstance(data, dict):
+        raise InputError("expected a JSON object", path)
+    return data
+
+
+def parse_cell(text: str) -> Any:
+    """A CSV cell as bool, int, float (NaN for 'nan' or empty numbers) or the text itself."""
+    s = text.strip()
+    low = s.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(s)
+    except ValueError:
+        pass
+    try:
+        return float(s)
+    except ValueError:
+        return s
+
+
+def as_bool(value: Any) -> bool:
+    """True/False from a parsed success cell (bool, 0/1, 'yes'...)."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int | float):
+        return bool(value) and not (isinstance(value, float) and math.isnan(value))
+    return str(value).strip().lower() in TRUE_WORDS
+
+
+def read_trials_csv(path: Path) -> list[dict[str, Any]]:
+    """Rows of ``trials.csv`` as dicts with parsed cells; needs at least the ``trial`` column."""
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            rows = [{k: parse_cell(v or "") for k, v in row.items() if k} for row in reader]
+            columns = reader.fieldnames or []
+    except (OSError, csv.Error, UnicodeDecodeError) as exc:
+        raise InputError(f"unreadable CSV ({type(exc).__name__})", path) from exc
+    if "trial" not in columns:
+        raise InputError("not a gpnav trials.csv (no 'trial' column)", path)
+    return rows
+
+
+def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
+    """The run held by folder ``path``; ``InputError`` when it is no gpnav run."""
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError("no such run folder", path)
+    trials_csv = path / "trials.csv"
+    if trials_csv.is_file():
+        summary = _read_json(path / "summary.json") if (path / "summary.json").is_file() else {}
+        traj_dir = path / "trajectories"
+        trajectories: dict[int, Path] = {}
+        if traj_dir.is_dir():
+            for f in sorted(traj_dir.glob("trial_*.npz")):
+                try:
+                    trajectories[int(f.stem.split("_")[-1])] = f
+                except ValueError:
+                    continue
+        return TrialRun(path, read_trials_csv(trials_csv), summary, trajectories)
+    frames = path / "frames"
+    if (path / "summary.json").is_file() and frames.is_dir():
+        return MapRun(path, _read_json(path / "summary.json"), sorted(frames.glob("frame_*.npz")))
+    if (path / "plan.json").is_file():
+        return PlanRun(path, _read_json(path / "plan.json"))
+    raise InputError(
+        "not a gpnav run folder (no trials.csv, plan.json, or summary.json with frames/)", path
+    )
+
+
+def is_run_folder(path: Path) -> bool:
+    """True when ``path`` looks like a folder ``load_run`` reads."""
+    return path.is_dir() and (
+        (path / "trials.csv").is_file()
+        or (path / "plan.json").is_file()
+        or ((path / "summary.json").is_file() and (path / "frames").is_dir())
+    )
+
+
+def discover_runs(root: str | Path) -> list[Path]:
+    """Run folders directly under ``root`` (e.g. ``reports/``), in name order."""
+    root = Path(root)
+    if not root.is_dir():
+        return []
+    return [p for p in sorted(root.iterdir()) if is_run_folder(p)]
+
+
+def load_runs(paths: list[Path]) -> RunSet:
+    """Load and sort ``paths`` into a ``RunSet``; the first folder that is no run raises."""
+    runs = RunSet()
+    for p in paths:
+        run = load_run(p)
+        if isinstance(run, TrialRun):
+            runs.trials.append(run)
+        elif isinstance(run, MapRun):
+            runs.maps.append(run)
+        else:
+            runs.plans.append(run)
+    return runs

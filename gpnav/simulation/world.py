@@ -1,0 +1,210 @@
+"""A Husky on a terrain heightfield in PyBullet (DIRECT mode, one client per world).
+
+The terrain raster becomes a ``GEOM_HEIGHTFIELD``. PyBullet centres a heightfield on the middle of
+its x-y extent and on the midpoint of its minimum and maximum height, and reads the flat data with
+the x index fastest; so the raster (rows along y, columns along x) is passed row-major with
+``numHeightfieldRows`` = W (the x count), and the body is placed at the raster's centre and at
+(min + max) / 2. ``tests/simulation/test_world.py`` checks the resulting ground height against
+``Terrain.height``.
+
+The Husky (pybullet_data ``husky/husky.urdf``) is driven by VELOCITY_CONTROL on its four wheel
+joints from a (v, w) command of a differential drive.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+from gpnav.config import TrialConfig
+from gpnav.errors import GpnavError
+from gpnav.simulation.terrain import Terrain
+
+WHEEL_JOINTS = (2, 3, 4, 5)  # front left, front right, rear left, rear right
+WHEEL_RADIUS_M = 0.17775
+WHEEL_TRACK_M = 2 * 0.2854  # lateral distance between left and right wheels
+WHEEL_BASE_M = 2 * 0.256
+_LEFT = np.array([1.0, 0.0, 1.0, 0.0])  # which of WHEEL_JOINTS are on the left
+
+
+@contextmanager
+def _quiet_stdio() -> Iterator[None]:
+    """Silence the C-level stdout/stderr of PyBullet's URDF importer (it prints warnings)."""
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+def wheel_speeds_radps(v_mps: float, w_radps: float) -> np.ndarray:
+    """Angular speeds of the four wheels (FL, FR, RL, RR) for a differential-drive command.
+
+    left = (v - w * track / 2) / r, right = (v + w * track / 2) / r.
+    """
+    left = (v_mps - w_radps * WHEEL_TRACK_M / 2) / WHEEL_RADIUS_M
+    right = (v_mps + w_radps * WHEEL_TRACK_M / 2) / WHEEL_RADIUS_M
+    return _LEFT * left + (1 - _LEFT) * right
+
+
+class HuskyWorld:
+    """A PyBullet DIRECT client holding one terrain heightfield and one Husky.
+
+    Pose is (x, y, z, roll, pitch, yaw) of the base link in the terrain's fixed frame; roll and
+    pitch are what an IMU on the base would report (ROS convention, R = Rz Ry Rx).
+    """
+
+    def __init__(
+        self,
+        terrain: Terrain,
+        start_xy: tuple[float, float],
+        start_yaw_rad: float,
+        cfg: TrialConfig | None = None,
+    ) -> None:
+        import pybullet as p
+        import pybullet_data
+
+        self._p = p
+        self.cfg = cfg or TrialConfig()
+        self.terrain = terrain
+        self.dt_s = 1.0 / self.cfg.physics_hz
+        self.time_s = 0.0
+        self.client = p.connect(p.DIRECT)
+        cid = self.client
+        try:
+            p.setGravity(0, 0, -9.81, physicsClientId=cid)
+            p.setTimeStep(self.dt_s, physicsClientId=cid)
+            p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+            self.ground = self._add_heightfield(terrain)
+            z0 = float(terrain.height(np.array(start_xy[0]), np.array(start_xy[1])))
+            orn = p.getQuaternionFromEuler([0.0, 0.0, start_yaw_rad])
+            with _quiet_stdio():
+                self.robot = p.loadURDF(
+                    os.path.join(pybullet_data.getDataPath(), "husky", "husky.urdf"),
+                    [start_xy[0], start_xy[1], z0 + 0.35],
+                    orn,
+                    physicsClientId=cid,
+                )
+            for j in WHEEL_JOINTS:
+                p.changeDynamics(
+                    self.robot,
+                    j,
+                    lateralFriction=self.cfg.lateral_friction,
+                    rollingFriction=self.cfg.rolling_friction,
+                    spinningFriction=self.cfg.spinning_friction,
+                    anisotropicFriction=[1.0, self.cfg.wheel_axial_friction_scale, 1.0],
+                    physicsClientId=cid,
+                )
+            self.command(0.0, 0.0)
+            self.step_for(self.cfg.settle_s)
+            self.time_s = 0.0
+        except Exception:
+            self.close()
+            raise
+
+    def _add_heightfield(self, terrain: Terrain) -> int:
+        p, cid = self._p, self.client
+        g = terrain.geometry
+        h, w = g.shape
+        z = np.asarray(terrain.heights, dtype=np.float64)
+        if not np.all(np.isfinite(z)):
+            raise GpnavError(f"terrain {terrain.name!r}: heights contain NaN or inf")
+        zmin, zmax = float(z.min()), float(z.max())
+        shape = p.createCollisionShape(
+            p.GEOM_HEIGHTFIELD,
+            meshScale=[g.resolution_m, g.resolution_m, 1.0],
+            heightfieldTextureScaling=1.0,
+            heightfieldData=z.ravel().tolist(),
+            numHeightfieldRows=w,
+            numHeightfieldColumns=h,
+            physicsClientId=cid,
+        )
+        centre = [
+            g.origin_xy[0] + (w - 1) / 2 * g.resolution_m,
+            g.origin_xy[1] + (h - 1) / 2 * g.resolution_m,
+            (zmin + zmax) / 2,
+        ]
+        body = p.createMultiBody(0, shape, basePosition=centre, physicsClientId=cid)
+        p.changeDynamics(
+            body,
+            -1,
+            lateralFriction=self.cfg.lateral_friction,
+            rollingFriction=self.cfg.rolling_friction,
+            spinningFriction=self.cfg.spinning_friction,
+            physicsClientId=cid,
+        )
+        return body
+
+    def command(self, v_mps: float, w_radps: float) -> None:
+        """Set the wheel velocity targets for linear speed ``v_mps`` and turn rate ``w_radps``."""
+        speeds = wheel_speeds_radps(v_mps, w_radps)
+        self._p.setJointMotorControlArray(
+            self.robot,
+            list(WHEEL_JOINTS),
+            self._p.VELOCITY_CONTROL,
+            targetVelocities=speeds.tolist(),
+            forces=[self.cfg.wheel_force_n] * 4,
+            physicsClientId=self.client,
+        )
+
+    def step_for(self, duration_s: float) -> None:
+        """Advance the physics by ``duration_s`` (whole steps of ``dt_s``)."""
+        steps = max(1, int(round(duration_s / self.dt_s)))
+        for _ in range(steps):
+            self._p.stepSimulation(physicsClientId=self.client)
+        self.time_s += steps * self.dt_s
+
+    def pose(self) -> np.ndarray:
+        """True (x, y, z, roll, pitch, yaw) of the base link."""
+        pos, orn = self._p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        rpy = self._p.getEulerFromQuaternion(orn)
+        return np.array([*pos, *rpy], dtype=np.float64)
+
+    def rotation(self) -> np.ndarray:
+        """Base-to-fixed rotation matrix (3 x 3)."""
+        _, orn = self._p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        return np.asarray(self._p.getMatrixFromQuaternion(orn), dtype=np.float64).reshape(3, 3)
+
+    def velocity(self) -> tuple[float, float]:
+        """Forward speed along the base's heading (m/s) and yaw rate about the fixed z (rad/s)."""
+        lin, ang = self._p.getBaseVelocity(self.robot, physicsClientId=self.client)
+        forward = self.rotation()[:, 0]
+        return float(np.dot(lin, forward)), float(ang[2])
+
+    def upright(self) -> bool:
+        """False when the base's z axis points below the horizon (upside down)."""
+        return bool(self.rotation()[2, 2] > 0.0)
+
+    def ground_height(self, x: float, y: float) -> float:
+        """Height of the physics ground at (x, y), by a vertical ray against the heightfield."""
+        p = self._p
+        top = float(np.max(self.terrain.heights)) + 10.0
+        bottom = float(np.min(self.terrain.heights)) - 10.0
+        hit = p.rayTest([x, y, top], [x, y, bottom], physicsClientId=self.client)
+        for body, _, frac, pos, _ in hit:
+            if body == self.ground:
+                return float(pos[2])
+        return float("nan")
+
+    def close(self) -> None:
+        """Disconnect the client (idempotent)."""
+        if getattr(self, "client", None) is not None:
+            try:
+                self._p.disconnect(physicsClientId=self.client)
+            finally:
+                self.client = None
+
+    def __enter__(self) -> HuskyWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

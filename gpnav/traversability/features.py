@@ -1,0 +1,88 @@
+"""Traversability terms of the paper (Sec. III-B): small pure functions on H x W grids.
+
+Windows are ``k x k`` cells centred on each cell (``k`` odd, the footprint m_delta). At the map
+border a window is truncated to the cells inside the map: flatness fits its plane to those cells
+only and step height compares only those, so border cells are judged on less terrain rather than
+on invented values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from gpnav.config import RobotProfile
+from gpnav.errors import ConfigError
+
+
+def _check_window(window_cells: int) -> None:
+    if window_cells < 1 or window_cells % 2 == 0:
+        raise ConfigError(f"footprint window must be an odd number of cells, got {window_cells}")
+
+
+def slope_from_gradient(gradient: np.ndarray) -> np.ndarray:
+    """M_Delta = atan(|grad mu|), rad, from the elevation gradient (..., 2)."""
+    return np.arctan(np.hypot(gradient[..., 0], gradient[..., 1]))
+
+
+def flatness(elevation_m: np.ndarray, resolution_m: float, window_cells: int) -> np.ndarray:
+    """M_f: inclination (rad) of the least-squares plane z = a x + b y + c over each window.
+
+    Box filters of the moments x, y, z, xx, xy, yy, xz, yz (x, y in cell units, relative to the
+    map centre) give each window's covariances; (a, b) solves the 2 x 2 normal equations, and
+    the inclination is atan(|(a, b)| / resolution).
+    """
+    _check_window(window_cells)
+    z = np.asarray(elevation_m, dtype=np.float64)
+    h, w = z.shape
+    rows, cols = np.mgrid[0:h, 0:w].astype(np.float64)
+    rows -= (h - 1) / 2
+    cols -= (w - 1) / 2
+
+    def box(a: np.ndarray) -> np.ndarray:
+        return ndimage.uniform_filter(a, size=window_cells, mode="constant", cval=0.0)
+
+    count = box(np.ones_like(z))
+    ex, ey, ez = box(cols) / count, box(rows) / count, box(z) / count
+    cxx = box(cols * cols) / count - ex * ex
+    cyy = box(rows * rows) / count - ey * ey
+    cxy = box(cols * rows) / count - ex * ey
+    cxz = box(cols * z) / count - ex * ez
+    cyz = box(rows * z) / count - ey * ez
+    det = cxx * cyy - cxy * cxy
+    ok = det > 1e-12  # a window of one row or column defines no plane
+    safe = np.where(ok, det, 1.0)
+    a = np.where(ok, (cyy * cxz - cxy * cyz) / safe, 0.0)
+    b = np.where(ok, (cxx * cyz - cxy * cxz) / safe, 0.0)
+    return np.arctan(np.hypot(a, b) / resolution_m)
+
+
+def step_height(elevation_m: np.ndarray, window_cells: int) -> np.ndarray:
+    """M_zeta: largest height difference (m) inside each window, max - min filter."""
+    _check_window(window_cells)
+    z = np.asarray(elevation_m, dtype=np.float64)
+    # 'nearest' repeats border cells, which leaves a max or min over the truncated window unchanged
+    high = ndimage.maximum_filter(z, size=window_cells, mode="nearest")
+    low = ndimage.minimum_filter(z, size=window_cells, mode="nearest")
+    return high - low
+
+
+def traversability(
+    slope_rad: np.ndarray,
+    flatness_rad: np.ndarray,
+    step_height_m: np.ndarray,
+    sigma_m: np.ndarray,
+    robot: RobotProfile,
+) -> np.ndarray:
+    """M_tau in [0, 1] (1 = untraversable), absolute critical values, then the uncertainty mask.
+
+    tau = clip(w_s slope / s_crit + w_f flatness / f_crit + w_z step / zeta_crit, 0, 1), and
+    tau = 1 where sigma > sigma_crit.
+    """
+    tau = (
+        robot.weight_slope * np.asarray(slope_rad) / robot.slope_crit_rad
+        + robot.weight_flatness * np.asarray(flatness_rad) / robot.flatness_crit_rad
+        + robot.weight_step * np.asarray(step_height_m) / robot.step_crit_m
+    )
+    tau = np.clip(tau, 0.0, 1.0)
+    return np.where(np.asarray(sigma_m) > robot.sigma_crit_m, 1.0, tau)

@@ -1,0 +1,107 @@
+"""End to end on real GPyTorch: simulated VLP-16 scans of known terrains -> map_scan -> layers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gpnav.config import GpnavConfig
+from gpnav.evaluation.accuracy import coverage_2sigma, elevation_rmse, observed_cells, true_elevation
+from gpnav.grid import GridGeometry, map_to_world_xy
+from gpnav.ingest.preprocess import preprocess
+from gpnav.ingest.sample import sample_terrain
+from gpnav.mapping.local_map import LAYERS, LocalMap
+from gpnav.mapping.pipeline import map_points, map_scan
+from gpnav.mapping.sgp import SGPElevationMap
+from gpnav.simulation.terrain import Terrain
+
+CFG = GpnavConfig()
+
+
+def _plane(angle_deg: float) -> Terrain:
+    g = np.tan(np.radians(angle_deg))
+    return Terrain.from_function(lambda x, y: g * x, GridGeometry.centred(40.0, 40.0, 0.1), "plane")
+
+
+def _observed(scan, local_map: LocalMap) -> np.ndarray:
+    return observed_cells(preprocess(scan, CFG.preprocess, CFG.grid), local_map.geometry)
+
+
+def test_sample_terrain_rmse_and_calibration(make_scan) -> None:
+    terrain = sample_terrain()
+    model = SGPElevationMap(CFG.sgp)
+    for index, (x, y, yaw, roll, pitch) in enumerate([(1.0, 2.0, 0.3, 0.05, -0.08), (1.4, 2.2, 0.35, 0.02, -0.1)]):
+        scan = make_scan(terrain, x, y, yaw, roll, pitch, index=index)
+        local_map = map_scan(scan, CFG, model)
+        cells = _observed(scan, local_map)
+        assert cells.sum() > 300
+        assert elevation_rmse(local_map, terrain, cells) <= 0.05
+        assert coverage_2sigma(local_map, terrain, cells) >= 0.90
+    assert local_map.hyperparameters["warm"] is True
+    assert set(local_map.layers) == set(LAYERS)
+    assert all(v.shape == (50, 50) for v in local_map.layers.values())
+    assert set(local_map.timings_s) == {"preprocess", "fit", "predict", "traversability", "total"}
+
+
+def test_slope_of_a_15_degree_plane(make_scan) -> None:
+    terrain = _plane(15.0)
+    scan = make_scan(terrain, 0.0, 0.0, yaw=0.7, roll=0.05, pitch=0.1)
+    local_map = map_scan(scan, CFG)
+    cells = _observed(scan, local_map)
+    slope_deg = np.degrees(local_map["slope"][cells])
+    assert np.max(np.abs(slope_deg - 15.0)) <= 1.0
+
+
+def test_flatness_of_a_20_degree_plane(make_scan) -> None:
+    terrain = _plane(20.0)
+    scan = make_scan(terrain, 0.0, 0.0, yaw=-0.4)
+    local_map = map_scan(scan, CFG)
+    cells = _observed(scan, local_map)
+    flatness_deg = np.degrees(local_map["flatness"][cells])
+    assert np.max(np.abs(flatness_deg - 20.0)) <= 1.0
+
+
+def test_a_30cm_step_edge_is_found_at_the_right_cells(make_scan) -> None:
+    edge_x = 1.5
+    terrain = Terrain.from_function(
+        lambda x, y: np.where(x >= edge_x, 0.3, 0.0), GridGeometry.centred(40.0, 40.0, 0.05), "step"
+    )
+    scan = make_scan(terrain, 0.0, 0.0)
+    local_map = map_scan(scan, CFG)
+    xs, ys = local_map.geometry.cell_centres()
+    step = local_map["step_height"]
+    seen = np.hypot(xs, ys) < 4.5  # inside the scanned disc
+    near = seen & (np.abs(xs - edge_x) <= 0.3)
+    far = seen & (np.abs(xs - edge_x) >= 1.0)
+    assert np.all(step[near] >= 0.2)  # a 0.3 m step, smoothed by the GP
+    assert np.all(step[far] <= 0.1)
+    tau = local_map["traversability"]
+    assert np.median(tau[near]) > np.median(tau[far]) + 0.2
+
+
+def test_cells_far_from_every_point_are_masked() -> None:
+    # bumpy ground seen only in the half-plane x < 0
+    rng = np.random.default_rng(0)
+    xy = rng.uniform([-5.0, -5.0], [0.0, 5.0], size=(1500, 2))
+    z = 0.2 * np.sin(1.5 * xy[:, 0]) * np.cos(1.2 * xy[:, 1]) + rng.normal(0, 0.01, len(xy))
+    local_map = map_points(np.column_stack([xy, z]), CFG)
+    xs, _ = local_map.geometry.cell_centres()
+    sigma, tau = local_map.sigma, local_map["traversability"]
+    far = xs > 2.5
+    assert np.all(sigma[far] > CFG.robot.sigma_crit_m)
+    assert np.all(tau[far] == 1.0)
+    seen = xs < -0.5
+    assert np.all(sigma[seen] < CFG.robot.sigma_crit_m)
+
+
+def test_pose_and_true_elevation_agree_with_the_frame(make_scan) -> None:
+    terrain = sample_terrain()
+    scan = make_scan(terrain, -2.0, 3.0, yaw=1.2)
+    local_map = map_scan(scan, CFG)
+    np.testing.assert_allclose(local_map.pose, scan.pose)
+    truth = true_elevation(local_map, terrain)
+    xs, ys = local_map.geometry.cell_centres()
+    world = map_to_world_xy(np.stack([xs, ys], -1), scan.pose)
+    assert truth[10, 40] == pytest.approx(
+        terrain.height(world[10, 40, 0], world[10, 40, 1]) - scan.pose[2]
+    )

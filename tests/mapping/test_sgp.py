@@ -1,0 +1,150 @@
+"""The SGP elevation model on real GPyTorch: closed form against GPyTorch, robustness, warm starts."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gpytorch
+import numpy as np
+import pytest
+import torch
+
+from gpnav.config import SGPConfig
+from gpnav.errors import ConfigError, FitError
+from gpnav.mapping.sgp import KERNELS, SGPElevationMap, SGPRModel
+
+
+def _bumpy_points(n: int = 400, seed: int = 1) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-4.0, 4.0, size=(n, 2))
+    z = 0.3 * np.sin(0.8 * xy[:, 0]) * np.cos(0.6 * xy[:, 1]) + rng.normal(0, 0.01, n)
+    return np.column_stack([xy, z])
+
+
+def _config(kernel: str, **changes: object) -> SGPConfig:
+    return dataclasses.replace(SGPConfig(kernel=kernel, inducing_points=40, iterations=15), **changes)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_closed_form_posterior_matches_gpytorch(kernel: str) -> None:
+    points = _bumpy_points()
+    model = SGPElevationMap(_config(kernel))
+    model.fit(points)
+    query = np.random.default_rng(2).uniform(-6.0, 6.0, size=(300, 2))
+    mean, variance, _ = model.predict(query)
+
+    # GPyTorch's eval mode adds diag(K - Q) to the training covariance too (FITC-like); without
+    # it, its posterior is the Titsias/DTC one we compute, whose variance adds k** - Q** back.
+    gp = model._model
+    gp.eval()
+    xq = torch.from_numpy(query)
+    with torch.no_grad(), gpytorch.settings.sgpr_diagonal_correction(False):
+        latent = gp(xq)
+        prior_gap = gp.scaled(xq, diag=True) - gp.covar_module(xq).diagonal()
+    # GPyTorch's SGPR prediction strategy differs by ~1e-4 in float64; a millimetre is the bar
+    np.testing.assert_allclose(mean, latent.mean.numpy(), atol=1e-3)
+    np.testing.assert_allclose(variance, (latent.variance + prior_gap).numpy(), atol=1e-3)
+
+    # and exactly the textbook DTC posterior, computed densely with numpy
+    h = model.hyperparameters
+    xu = model._posterior["u"].numpy()
+    x, z = points[:, :2], points[:, 2]
+
+    def k(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return h.outputscale_m2 * np.asarray(
+            _unit_kernel(kernel, ((a[:, None] - b[None]) ** 2).sum(-1) / h.lengthscale_m**2, h.alpha)
+        )
+
+    kuu = k(xu, xu) + SGPConfig().jitter * h.outputscale_m2 * np.eye(len(xu))
+    kuf, ksu = k(xu, x), k(query, xu)
+    sigma = kuu + kuf @ kuf.T / h.noise_m2
+    dense_mean = h.mean_m + ksu @ np.linalg.solve(sigma, kuf @ (z - h.mean_m)) / h.noise_m2
+    dense_var = (
+        h.outputscale_m2
+        - np.einsum("qm,mq->q", ksu, np.linalg.solve(kuu, ksu.T))
+        + np.einsum("qm,mq->q", ksu, np.linalg.solve(sigma, ksu.T))
+    )
+    np.testing.assert_allclose(mean, dense_mean, atol=1e-7)
+    np.testing.assert_allclose(variance, dense_var, atol=1e-7)
+
+
+def _unit_kernel(kernel: str, d2: np.ndarray, alpha: float | None) -> np.ndarray:
+    r = np.sqrt(d2)
+    if kernel == "se":
+        return np.exp(-0.5 * d2)
+    if kernel == "matern32":
+        return (1 + np.sqrt(3) * r) * np.exp(-np.sqrt(3) * r)
+    if kernel == "matern52":
+        return (1 + np.sqrt(5) * r + 5 * d2 / 3) * np.exp(-np.sqrt(5) * r)
+    return (1 + d2 / (2 * alpha)) ** (-alpha)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_gradient_is_the_derivative_of_the_mean(kernel: str) -> None:
+    model = SGPElevationMap(_config(kernel))
+    model.fit(_bumpy_points())
+    query = np.random.default_rng(3).uniform(-3.0, 3.0, size=(50, 2))
+    _, _, gradient = model.predict(query)
+    eps = 1e-5
+    for axis in (0, 1):
+        step = np.zeros(2)
+        step[axis] = eps
+        numeric = (model.predict(query + step)[0] - model.predict(query - step)[0]) / (2 * eps)
+        np.testing.assert_allclose(gradient[:, axis], numeric, atol=1e-6)
+
+
+def test_hyperparameters_are_learned_and_warm_started() -> None:
+    points = _bumpy_points()
+    model = SGPElevationMap(_config("se"))
+    first = model.fit(points)
+    assert model.fit_info["steps"] == 15 and not model.fit_info["warm"]
+    assert first.lengthscale_m != pytest.approx(1.0, abs=0.02)  # moved from the initial value
+    assert first.noise_m2 < 5e-3
+    second = model.fit(points + np.array([0.0, 0.0, 0.01]))
+    assert model.fit_info["warm"] and model.fit_info["steps"] == SGPConfig().warm_iterations
+    assert second.lengthscale_m == pytest.approx(first.lengthscale_m, rel=0.2)
+
+
+def test_same_seed_same_result() -> None:
+    points = _bumpy_points(3000)  # above max_points: a seeded subset is used
+    cfg = _config("se", max_points=1000)
+    a, b = SGPElevationMap(cfg), SGPElevationMap(cfg)
+    assert a.fit(points) == b.fit(points)
+    np.testing.assert_array_equal(a.predict(points[:20, :2])[0], b.predict(points[:20, :2])[0])
+
+
+def test_too_few_points_is_a_fit_error() -> None:
+    model = SGPElevationMap(_config("se"))
+    points = _bumpy_points(30)
+    points[15:] = np.nan  # non-finite points are dropped first
+    with pytest.raises(FitError, match="only 15 finite points"):
+        model.fit(points)
+    with pytest.raises(FitError, match="not been fitted"):
+        model.predict(np.zeros((1, 2)))
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_degenerate_clouds_give_finite_maps(kernel: str) -> None:
+    rng = np.random.default_rng(4)
+    same_xy = np.column_stack([np.full(50, 1.0), np.full(50, 2.0), rng.normal(0, 0.05, 50)])
+    on_a_line = np.column_stack([np.linspace(-3, 3, 200), np.zeros(200), np.full(200, -0.6)])
+    huge_range = np.column_stack([rng.uniform(-4, 4, (300, 2)), rng.uniform(-50, 50, 300)])
+    for points in (same_xy, on_a_line, huge_range):
+        model = SGPElevationMap(_config(kernel))
+        model.fit(points)
+        mean, variance, gradient = model.predict(rng.uniform(-5, 5, (100, 2)))
+        assert np.all(np.isfinite(mean)) and np.all(np.isfinite(gradient))
+        assert np.all(np.isfinite(variance)) and np.all(variance >= 0.0)
+
+
+def test_unknown_kernel_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="unknown kernel 'cubic'"):
+        SGPElevationMap(SGPConfig(kernel="cubic"))
+
+
+def test_model_is_gpytorch_sgpr() -> None:
+    model = SGPElevationMap(_config("matern52"))
+    model.fit(_bumpy_points())
+    assert isinstance(model._model, SGPRModel)
+    assert isinstance(model._model.covar_module, gpytorch.kernels.InducingPointKernel)
+    assert isinstance(model._model.scaled.base_kernel, gpytorch.kernels.MaternKernel)

@@ -1,0 +1,77 @@
+"""Traversability terms on hand-made grids with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gpnav.config import RobotProfile
+from gpnav.errors import ConfigError
+from gpnav.grid import GridGeometry
+from gpnav.traversability.features import (
+    flatness,
+    slope_from_gradient,
+    step_height,
+    traversability,
+)
+
+GEOMETRY = GridGeometry.centred(10.0, 10.0, 0.2)
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 37.0, 90.0, 225.0])
+def test_flatness_of_a_20_degree_plane_is_20_degrees_everywhere(heading_deg: float) -> None:
+    xs, ys = GEOMETRY.cell_centres()
+    h = np.radians(heading_deg)
+    z = np.tan(np.radians(20.0)) * (np.cos(h) * xs + np.sin(h) * ys) + 1.3
+    f = flatness(z, GEOMETRY.resolution_m, 5)
+    # borders and corners included: truncated windows still fit the plane exactly
+    np.testing.assert_allclose(np.degrees(f), 20.0, atol=1e-6)
+
+
+def test_flatness_of_level_ground_with_a_bump_is_zero_away_from_it() -> None:
+    z = np.zeros(GEOMETRY.shape)
+    z[25, 25] = 0.5
+    f = flatness(z, GEOMETRY.resolution_m, 5)
+    assert f[25, 25] == pytest.approx(0.0, abs=1e-9)  # symmetric window: the bump tilts nothing
+    assert f[25, 27] > np.radians(5.0)
+    far = np.ones(GEOMETRY.shape, dtype=bool)
+    far[22:29, 22:29] = False
+    assert np.all(f[far] < 1e-9)
+
+
+def test_step_height_of_a_30cm_edge_is_found_within_the_window() -> None:
+    z = np.where(np.arange(GEOMETRY.width)[None, :] >= 30, 0.3, 0.0) * np.ones(GEOMETRY.shape)
+    s = step_height(z, 5)
+    cols = np.flatnonzero(np.isclose(s[10], 0.3))
+    np.testing.assert_array_equal(cols, [28, 29, 30, 31])  # the two columns either side of it
+    assert np.all(s[:, :28] == 0.0) and np.all(s[:, 32:] == 0.0)
+
+
+def test_even_or_empty_windows_are_rejected() -> None:
+    with pytest.raises(ConfigError, match="odd"):
+        step_height(np.zeros((5, 5)), 4)
+    with pytest.raises(ConfigError, match="odd"):
+        flatness(np.zeros((5, 5)), 0.2, 0)
+
+
+def test_slope_from_gradient() -> None:
+    g = np.array([[np.tan(np.radians(15.0)), 0.0], [0.3, -0.4]])
+    np.testing.assert_allclose(slope_from_gradient(g), [np.radians(15.0), np.arctan(0.5)])
+
+
+def test_traversability_uses_absolute_critical_values_and_the_mask() -> None:
+    robot = RobotProfile()
+    slope = np.full((2, 3), robot.slope_crit_rad / 2)
+    flat = np.full((2, 3), robot.flatness_crit_rad / 4)
+    step = np.full((2, 3), robot.step_crit_m / 2)
+    sigma = np.zeros((2, 3))
+    sigma[1, 2] = robot.sigma_crit_m * 1.01
+    tau = traversability(slope, flat, step, sigma, robot)
+    expected = robot.weight_slope / 2 + robot.weight_flatness / 4 + robot.weight_step / 2
+    np.testing.assert_allclose(tau[0], expected)
+    assert tau[1, 2] == 1.0
+    # no per-map normalisation: a level, certain map is safe everywhere (not NaN, not 1)
+    zero = np.zeros((4, 4))
+    np.testing.assert_array_equal(traversability(zero, zero, zero, zero, robot), 0.0)
+    # clipped to [0, 1]
+    assert traversability(slope * 10, flat * 10, step * 10, sigma * 0, robot).max() == 1.0
