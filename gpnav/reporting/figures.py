@@ -186,11 +186,13 @@ def draw_attitude(
     ax.legend(loc="upper right", fontsize=7)
 
 
-def draw_stage_times(ax: Any, samples_ms: dict[str, np.ndarray], title: str = "") -> None:
-    """Distribution of each pipeline stage's time (ms) as box plots, one per stage, with the
-    sample count under each name. Stages with only summary statistics give one-point boxes."""
-    names = list(samples_ms)
-    data = [np.asarray(samples_ms[n], dtype=float) for n in names]
+def draw_stage_times(
+    ax: Any, samples: dict[str, np.ndarray], unit: str = "ms", title: str = ""
+) -> None:
+    """Distribution of each stage's time (in ``unit``) as horizontal box plots, one per stage,
+    with the sample count under each name; log time axis (stages differ by orders)."""
+    names = list(samples)
+    data = [np.asarray(samples[n], dtype=float) for n in names]
     ax.boxplot(
         data,
         orientation="horizontal",
@@ -206,7 +208,7 @@ def draw_stage_times(ax: Any, samples_ms: dict[str, np.ndarray], title: str = ""
     ax.invert_yaxis()  # first stage on top
     ax.set_xscale("log")
     ax.xaxis.set_major_formatter(ScalarFormatter())
-    ax.set_xlabel("time (ms, log scale)")
+    ax.set_xlabel(f"time ({unit}, log scale)")
     ax.set_title(title)
     ax.grid(alpha=0.3, axis="x", which="both")
 

@@ -10,7 +10,6 @@ comparison, the Fig. 2-5 style figures and the stage-time distributions, and wri
 from __future__ import annotations
 
 import io
-import math
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -306,23 +305,29 @@ def _trial_sections(b: ReportBuilder, runs: list[TrialRun], terrain_override: Te
 
 
 def _stage_section(b: ReportBuilder, runs: RunSet) -> None:
-    from gpnav.reporting.timings import stage_samples_ms
+    from gpnav.reporting.timings import stage_times
 
     sec = b.section("Time of each pipeline stage")
-    samples, notes = stage_samples_ms(runs)
-    sec.notes += notes
-    if not samples:
+    times = stage_times(runs)
+    sec.notes += times.notes
+    panels = [(d, unit) for d, unit in ((times.per_call_ms, "ms"), (times.per_trial_s, "s")) if d]
+    if not panels:
         sec.notes.append("no stage timings in any run")
         return
-    fig = b.new_figure(8.0, 0.55 * len(samples) + 1.6)
-    F.draw_stage_times(fig.add_subplot(), samples, "Time of each pipeline stage")
+    rows = max(len(d) for d, _ in panels)
+    fig = b.new_figure(6.0 * len(panels) + 1.0, 0.55 * rows + 1.8)
+    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    titles = {"ms": "per call", "s": "per trial (total)"}
+    for ax, (samples, unit) in zip(axes, panels, strict=True):
+        F.draw_stage_times(ax, samples, unit, f"Stage time {titles[unit]}")
     b.add_figure(
         sec,
         fig,
         "stage_times",
         "Stage times",
-        "Distribution of the time each stage takes, in ms (box: quartiles, red: median, "
-        "whiskers: 1.5 IQR). Map stages: per frame; trial stages: per trial.",
+        "Distribution of the time each stage takes (box: quartiles, red: median, whiskers: 1.5 "
+        "IQR, log scale). Per call: every frame of a map run; for trials, each trial's median "
+        "call. Per trial: each trial's total time in a stage.",
     )
 
 
@@ -379,7 +384,3 @@ def build_report(
         },
     )
     return ReportResult(out, html_path, md_path, b.figure_paths, b.table_paths, b.skipped, paths)
-
-
-def _finite(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)

@@ -1,16 +1,18 @@
-"""Stage times gathered from run folders, in ms, for the stage-time distribution figure.
+"""Stage times gathered from run folders, for the stage-time distribution figure.
 
-Sources: a map run's frame files (each ``frame_NNNNNN.npz`` records the seconds of its stages under
-``timings``), or, where frames carry none, the median and p95 in its ``summary.json``
+Per call (ms): a map run's frame files (each ``frame_NNNNNN.npz`` records the seconds of its
+stages under ``timings``), or, where frames carry none, the median and p95 in its ``summary.json``
 (``stage_times_s``), which then stand in as two points and the report says so; and a trial run's
-``trials.csv`` columns named ``*_time_s`` or ``*_time_ms`` other than the trial's own ``time_s``
-(one value a trial: e.g. its total or median map and plan time).
+``<stage>_time_median_s`` columns (the median call of that trial, one value a trial).
+Per trial (s): a trial run's totals, ``<stage>_time_total_s`` and ``<stage>_time_s`` columns (e.g.
+physics, sensing; not the trial's own ``time_s`` nor its ``wall_time_s``).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -51,24 +53,49 @@ def _map_samples(run: MapRun) -> tuple[dict[str, list[float]], list[str]]:
     return samples, [f"{run.path.name}: frames carry no timings; summary median and p95 drawn"]
 
 
-def stage_samples_ms(runs: RunSet) -> tuple[dict[str, np.ndarray], list[str]]:
-    """Every stage's time samples in ms, by stage name, and notes on what stood in for what."""
-    samples: dict[str, list[float]] = {}
-    notes: list[str] = []
+@dataclass
+class StageTimes:
+    """Samples of each stage's time: per call in ms, per trial (totals) in s."""
+
+    per_call_ms: dict[str, np.ndarray] = field(default_factory=dict)
+    per_trial_s: dict[str, np.ndarray] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+def _trial_column(col: str) -> tuple[str, str] | None:
+    """('call' | 'total', stage) for a timing column of trials.csv, else None."""
+    if col in ("time_s", "wall_time_s") or not col.endswith("_s") or "_time" not in col:
+        return None
+    stage, _, rest = col.partition("_time")
+    if rest == "_median_s":
+        return "call", stage
+    if rest in ("_total_s", "_s"):
+        return "total", stage
+    return None
+
+
+def stage_times(runs: RunSet) -> StageTimes:
+    """Every stage's time samples gathered from ``runs`` (see the module docstring)."""
+    out = StageTimes()
+    per_call: dict[str, list[float]] = {}
+    per_trial: dict[str, list[float]] = {}
     for run in runs.maps:
         map_samples, map_notes = _map_samples(run)
-        notes += map_notes
+        out.notes += map_notes
         for stage, values in map_samples.items():
-            samples.setdefault(f"map: {stage}", []).extend(values)
+            per_call.setdefault(f"map run: {stage}", []).extend(values)
     for run in runs.trials:
         for row in run.rows:
             for col, value in row.items():
-                if col == "time_s" or not col.endswith(("_time_s", "_time_ms")):
+                kind = _trial_column(col)
+                if kind is None or isinstance(value, bool) or not isinstance(value, int | float):
                     continue
-                if isinstance(value, bool) or not isinstance(value, int | float):
+                if not math.isfinite(value):
                     continue
-                if math.isfinite(value):
-                    ms = float(value) * (1.0 if col.endswith("_ms") else 1000.0)
-                    name = col.removesuffix("_ms").removesuffix("_s").replace("_", " ")
-                    samples.setdefault(f"trial: {name}", []).append(ms)
-    return {k: np.asarray(v) for k, v in samples.items()}, notes
+                if kind[0] == "call":
+                    per_call.setdefault(f"trial: {kind[1]} (median)", []).append(1000.0 * value)
+                else:
+                    per_trial.setdefault(kind[1], []).append(float(value))
+    out.per_call_ms = {k: np.asarray(v) for k, v in per_call.items()}
+    out.per_trial_s = {k: np.asarray(v) for k, v in per_trial.items()}
+    return out

@@ -101,7 +101,10 @@ def test_plan_from_scan_equals_plan_from_its_saved_map(tmp_path) -> None:
     from gpnav.mapping.pipeline import map_input
 
     config = tmp_path / "fast.yaml"
-    config.write_text("sgp:\n  iterations: 5\n  inducing_points: 100\n  max_points: 1500\n")
+    config.write_text(
+        "sgp:\n  iterations: 5\n  inducing_points: 100\n  max_points: 1500\n"
+        "planner:\n  tau_crit: 0.8\n"  # a crude fast fit: let the planner grow a real tree
+    )
     scan_file = write_npz_scan(tmp_path / "scan.npz", sample_scans()[2])
     map_input(scan_file, tmp_path / "map-scan", load_config(config), figures=False)
     goal = ["--goal", "3.0,1.5", "--config", str(config)]

@@ -25,8 +25,10 @@ COLUMNS = [
     "max_roll",
     "max_pitch",
     "replans",
-    "map_time_s",
-    "plan_time_s",
+    "map_time_median_s",
+    "plan_time_median_s",
+    "physics_time_s",
+    "map_time_total_s",
 ]
 
 
@@ -82,8 +84,10 @@ def write_trial_run(
                     "max_roll": float(np.abs(roll).max()),
                     "max_pitch": float(np.abs(pitch).max()),
                     "replans": 3,
-                    "map_time_s": 0.05 + 0.01 * trial,
-                    "plan_time_s": 0.02,
+                    "map_time_median_s": 0.05 + 0.01 * trial,
+                    "plan_time_median_s": 0.02,
+                    "physics_time_s": 3.0 + trial,
+                    "map_time_total_s": 1.0 + 0.2 * trial,
                 }
             )
             trial += 1
