@@ -49,6 +49,7 @@ class SGPConfig:
     """Sparse GP elevation model (GPyTorch SGPR)."""
 
     kernel: str = "se"  # se | matern32 | matern52 | rq
+    mean: str = "linear"  # linear (a learned plane: tilted ground, no rim artefacts) | constant
     inducing_points: int = 80  # chosen by measured RMSE and time (benchmarks/bench_map.py)
     max_points: int = 2000  # random subset used for the fit (seeded); 0 uses all
     iterations: int = 30  # Adam steps of marginal-likelihood maximisation on a cold start

@@ -2,12 +2,14 @@
 
 The surface z = f(x, y) + eps over levelled points is modelled as
 
-    f ~ GP(c, k),  eps ~ N(0, sigma_n^2),
+    f ~ GP(m, k),  eps ~ N(0, sigma_n^2),
 
 with k one of SE (the paper's k_se), Matern 3/2, Matern 5/2 or rational quadratic, each scaled by
-an output scale s. The sparse approximation is Titsias' SGPR (``gpytorch.kernels.
-InducingPointKernel``) with m inducing inputs U taken from the data by farthest-point sampling.
-Hyperparameters (length-scale l, output scale s, noise sigma_n^2, constant mean c; RQ's alpha)
+an output scale s, and m(p) = c + g . p a learned plane (``mean = "linear"``, the default: a
+constant mean pulls the slope towards 0 at the rim of the data) or a constant c. The sparse
+approximation is Titsias' SGPR (``gpytorch.kernels.InducingPointKernel``) with m inducing
+inputs U taken from the data by farthest-point sampling.
+Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; RQ's alpha)
 maximise GPyTorch's collapsed marginal likelihood bound with Adam; a persistent model warm-starts
 each frame from the previous one, optimiser state included, so a sequence needs few steps.
 
@@ -16,11 +18,11 @@ than GPyTorch's prediction path and also gives the analytic gradient of the mean
 
     Kuu (m, m) = k(U, U) + jitter * s * I,   L = chol(Kuu)
     A   (m, n) = L^-1 k(U, X) / sigma_n,     B = I + A A^T,   LB = chol(B)
-    v   (m,)   = LB^-1 A (z - c) / sigma_n,  w (m,) = L^-T LB^-T v
+    v   (m,)   = LB^-1 A (z - m(X)) / sigma_n,  w (m,) = L^-T LB^-T v
     T1  (m, q) = L^-1 k(U, X*),              T2 (m, q) = LB^-1 T1
-    mean (q,)  = c + k(X*, U) w
+    mean (q,)  = m(X*) + k(X*, U) w
     var  (q,)  = k(x*, x*) - sum(T1^2, 0) + sum(T2^2, 0)      (latent f, no noise)
-    grad (q,2) = sum_j w_j dk(x*, u_j)/dx*
+    grad (q,2) = g + sum_j w_j dk(x*, u_j)/dx*
 
 This is GPyTorch's SGPR predictive distribution (with its default diagonal correction); far
 from every point the variance returns to the prior s, which is what the uncertainty mask needs.
@@ -56,7 +58,9 @@ class Hyperparameters:
     lengthscale_m: float
     outputscale_m2: float
     noise_m2: float
-    mean_m: float
+    mean_m: float  # the mean function's value at the sensor (x = y = 0)
+    mean_dzdx: float = 0.0  # the linear mean's gradient (0 for a constant mean)
+    mean_dzdy: float = 0.0
     alpha: float | None = None
 
     def to_dict(self) -> dict[str, float]:
@@ -116,6 +120,11 @@ def _profile(
     raise ConfigError(f"sgp.kernel: unknown kernel {kernel!r} (known: {', '.join(KERNELS)})")
 
 
+def _mean_function(xy: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
+    """m(p) = c + (dz/dx, dz/dy) . p for points (q, 2)."""
+    return h.mean_m + xy[:, 0] * h.mean_dzdx + xy[:, 1] * h.mean_dzdy
+
+
 def _sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Squared distances (p, q) between rows of a (p, 2) and b (q, 2), never negative."""
     d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
@@ -144,7 +153,10 @@ class SGPRModel(gpytorch.models.ExactGP):
         )
         super().__init__(x, y, likelihood)
         self.cfg = cfg
-        self.mean_module = gpytorch.means.ConstantMean()
+        if cfg.mean == "linear":
+            self.mean_module = gpytorch.means.LinearMean(2)
+        else:
+            self.mean_module = gpytorch.means.ConstantMean()
         self.scaled = gpytorch.kernels.ScaleKernel(
             _base_kernel(cfg),
             outputscale_constraint=Interval(cfg.min_outputscale_m2, _MAX_OUTPUTSCALE_M2),
@@ -162,11 +174,20 @@ class SGPRModel(gpytorch.models.ExactGP):
 
     def hyperparameters(self) -> Hyperparameters:
         base = self.scaled.base_kernel
+        if self.cfg.mean == "linear":
+            dzdx, dzdy = (float(v) for v in self.mean_module.weights.detach().ravel())
+            mean = {
+                "mean_m": float(self.mean_module.bias.item()),
+                "mean_dzdx": dzdx,
+                "mean_dzdy": dzdy,
+            }
+        else:
+            mean = {"mean_m": float(self.mean_module.constant.item())}
         return Hyperparameters(
             lengthscale_m=float(base.lengthscale.item()),
             outputscale_m2=float(self.scaled.outputscale.item()),
             noise_m2=float(self.likelihood.noise.item()),
-            mean_m=float(self.mean_module.constant.item()),
+            **mean,
             alpha=float(base.alpha.item()) if self.cfg.kernel == "rq" else None,
         )
 
@@ -180,7 +201,12 @@ class SGPRModel(gpytorch.models.ExactGP):
             np.clip(h.outputscale_m2, cfg.min_outputscale_m2 * 1.01, 0.99 * _MAX_OUTPUTSCALE_M2)
         )
         self.likelihood.noise = max(h.noise_m2, cfg.min_noise_m2 * 1.01)
-        self.mean_module.constant = h.mean_m
+        with torch.no_grad():
+            if cfg.mean == "linear":
+                self.mean_module.weights.copy_(torch.tensor([[h.mean_dzdx], [h.mean_dzdy]]))
+                self.mean_module.bias.fill_(h.mean_m)
+            else:
+                self.mean_module.constant.fill_(h.mean_m)
         if cfg.kernel == "rq":
             base.alpha = h.alpha if h.alpha is not None else 1.0
 
@@ -194,6 +220,10 @@ class SGPElevationMap:
 
     def __init__(self, config: SGPConfig | None = None) -> None:
         self.config = config or SGPConfig()
+        if self.config.mean not in ("linear", "constant"):
+            raise ConfigError(
+                f"sgp.mean: unknown mean {self.config.mean!r} (known: linear, constant)"
+            )
         if self.config.kernel not in KERNELS:
             raise ConfigError(
                 f"sgp.kernel: unknown kernel {self.config.kernel!r} (known: {', '.join(KERNELS)})"
@@ -215,13 +245,22 @@ class SGPElevationMap:
         self._optimizer = None
         self.hyperparameters = None
 
-    def _default_hyperparameters(self, z: np.ndarray) -> Hyperparameters:
+    def _default_hyperparameters(self, points: np.ndarray) -> Hyperparameters:
+        """Cold-start values: the least-squares plane (or mean) and the residual variance."""
         c = self.config
+        if c.mean == "linear":
+            design = np.column_stack([np.ones(len(points)), points[:, :2]])
+            coef = np.linalg.lstsq(design, points[:, 2], rcond=None)[0]
+        else:
+            coef = np.array([np.mean(points[:, 2]), 0.0, 0.0])
+        residual = points[:, 2] - coef[0] - points[:, :2] @ coef[1:]
         return Hyperparameters(
             lengthscale_m=c.initial_lengthscale_m,
-            outputscale_m2=max(float(np.var(z)), c.min_outputscale_m2),
+            outputscale_m2=max(float(np.var(residual)), c.min_outputscale_m2),
             noise_m2=c.initial_noise_m2,
-            mean_m=float(np.mean(z)),
+            mean_m=float(coef[0]),
+            mean_dzdx=float(coef[1]),
+            mean_dzdy=float(coef[2]),
             alpha=1.0 if c.kernel == "rq" else None,
         )
 
@@ -251,10 +290,10 @@ class SGPElevationMap:
         u = torch.from_numpy(np.ascontiguousarray(inducing))
 
         warm = self._model is not None and self.hyperparameters is not None
-        start = self.hyperparameters if warm else self._default_hyperparameters(pts[:, 2])
+        start = self.hyperparameters if warm else self._default_hyperparameters(pts)
         learned, steps = self._learn(x, y, u, start, c.warm_iterations if warm else c.iterations)
         fallback = False
-        for h in dict.fromkeys((learned, start, self._default_hyperparameters(pts[:, 2]))):
+        for h in dict.fromkeys((learned, start, self._default_hyperparameters(pts))):
             posterior = self._closed_form(x, y, u, h)
             if posterior is not None:
                 break
@@ -334,7 +373,8 @@ class SGPElevationMap:
         lb, info = torch.linalg.cholesky_ex(eye + a @ a.T)
         if info != 0:
             return None
-        v = torch.linalg.solve_triangular(lb, (a @ (y - h.mean_m))[:, None], upper=False) / sn
+        residual = y - _mean_function(x, h)
+        v = torch.linalg.solve_triangular(lb, (a @ residual)[:, None], upper=False) / sn
         w = torch.linalg.solve_triangular(
             lu.T, torch.linalg.solve_triangular(lb.T, v, upper=True), upper=True
         )[:, 0]
@@ -364,13 +404,14 @@ class SGPElevationMap:
             ksu = h.outputscale_m2 * g  # (q, m)
             t1 = torch.linalg.solve_triangular(p["lu"], ksu.T, upper=False)
             t2 = torch.linalg.solve_triangular(p["lb"], t1, upper=False)
-            means.append(h.mean_m + ksu @ p["w"])
+            means.append(_mean_function(xs, h) + ksu @ p["w"])
             variances.append(
                 (h.outputscale_m2 - (t1 * t1).sum(0) + (t2 * t2).sum(0)).clamp_min(0.0)
             )
             # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
             gw = (2.0 * h.outputscale_m2 / h.lengthscale_m**2) * dg * p["w"][None, :]
-            grads.append(xs * gw.sum(1, keepdim=True) - gw @ p["u"])
+            mean_gradient = torch.tensor([h.mean_dzdx, h.mean_dzdy], dtype=torch.float64)
+            grads.append(xs * gw.sum(1, keepdim=True) - gw @ p["u"] + mean_gradient)
         return (
             torch.cat(means).numpy(),
             torch.cat(variances).numpy(),

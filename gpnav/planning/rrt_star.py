@@ -14,6 +14,11 @@ at no more than the map resolution; each sample is the centre of a footprint win
   footprint enters the non-traversable area, which is the obstacle boundary.
 * otherwise (0 < n_coll <= coll_max somewhere): rejected, not an edge node.
 
+Samples at most one cell apart can still cut the corner of a third cell when both the row and the
+column change between them; the two cells of such a corner are checked too (conservative by at
+most one cell), so no cell under the centre line escapes the check. They make a segment
+untraversable but never create an edge node, which needs the footprint at a sample itself.
+
 Choose-parent and rewire use the neighbours within
 
     r_n = min(near_radius_m, gamma * sqrt(log n / n)),  gamma = 2 sqrt(3/2) sqrt(A / pi)
@@ -140,44 +145,57 @@ def _check_segments(
 class _Tree:
     """Preallocated node arrays of one RRT* run."""
 
-    def __init__(self, capacity: int, start_xy: np.ndarray, start_z: float) -> None:
+    def __init__(
+        self, capacity: int, start_xy: np.ndarray, start_z: float, grid: FootprintGrid
+    ) -> None:
+        g = grid.geometry
+        self._to_u = (1.0 / g.resolution_m, 0.5 - g.origin_xy[0] / g.resolution_m)
+        self._to_v = (1.0 / g.resolution_m, 0.5 - g.origin_xy[1] / g.resolution_m)
         self.x = np.empty(capacity)
         self.y = np.empty(capacity)
+        self.u = np.empty(capacity)  # x, y in cell units: int(u) is the column, int(v) the row
+        self.v = np.empty(capacity)
         self.z = np.empty(capacity)
         self.ex = np.full(capacity, _FAR)  # coordinates for the nearest query
         self.ey = np.full(capacity, _FAR)
         self.cost = np.empty(capacity)
         self.parent = np.full(capacity, -1, dtype=np.int64)
         self.frontier = np.zeros(capacity, dtype=bool)
-        self.children: list[list[int]] = [[] for _ in range(capacity)]
+        self.children: dict[int, list[int]] = {}
         self.x[0], self.y[0], self.z[0] = start_xy[0], start_xy[1], start_z
+        self.u[0], self.v[0] = self.cell_units(start_xy[0], start_xy[1])
         self.ex[0], self.ey[0] = start_xy
         self.cost[0] = 0.0
         self.n = 1
 
+    def cell_units(self, x: float, y: float) -> tuple[float, float]:
+        """(x, y) in m as continuous (column, row) + 0.5, so truncation gives the cell."""
+        return x * self._to_u[0] + self._to_u[1], y * self._to_v[0] + self._to_v[1]
+
     def add(self, x: float, y: float, z: float, parent: int, cost: float, frontier: bool) -> int:
         i = self.n
         self.x[i], self.y[i], self.z[i] = x, y, z
+        self.u[i], self.v[i] = self.cell_units(x, y)
         if not frontier:
             self.ex[i], self.ey[i] = x, y
         self.frontier[i] = frontier
         self.parent[i] = parent
         self.cost[i] = cost
-        self.children[parent].append(i)
+        self.children.setdefault(parent, []).append(i)
         self.n += 1
         return i
 
     def rewire(self, node: int, new_parent: int, new_cost: float) -> None:
         """Hang ``node`` under ``new_parent`` and lower the cost of its whole subtree."""
-        self.children[self.parent[node]].remove(node)
-        self.children[new_parent].append(node)
+        self.children[int(self.parent[node])].remove(node)
+        self.children.setdefault(new_parent, []).append(node)
         self.parent[node] = new_parent
         delta = self.cost[node] - new_cost
         stack = [node]
         while stack:
             j = stack.pop()
             self.cost[j] -= delta
-            stack.extend(self.children[j])
+            stack.extend(self.children.get(j, ()))
 
     def path_to(self, node: int) -> np.ndarray:
         """(K, 2) from the root to ``node``."""
@@ -208,7 +226,12 @@ def _grow(
     planner: PlannerConfig,
     rng: np.random.Generator,
 ) -> tuple[list[tuple[float, float, float]], list[int]]:
-    """Run the RRT* iterations; returns the edge nodes and their parents."""
+    """Run the RRT* iterations; returns the edge nodes and their parents.
+
+    The segment from the nearest node decides edge / rejected / traversable / frontier with a
+    scalar walk over its samples (most iterations end there); choose-parent and rewire then check
+    every neighbour segment at once on the node arrays, in cell units.
+    """
     g = grid.geometry
     xmin, xmax, ymin, ymax = g.extent_m
     n_iter = int(planner.iterations)
@@ -219,13 +242,18 @@ def _grow(
     step = float(planner.step_m)
     radius_max = float(planner.near_radius_m)
     t = _samples_for(max(step, radius_max), g.resolution_m)
+    t_step = _samples_for(step, g.resolution_m).tolist()
     gamma = 2.0 * math.sqrt(1.5) * math.sqrt((xmax - xmin) * (ymax - ymin) / math.pi)
     coll_max = int(planner.coll_max)
     tau_weight = float(planner.traversability_cost)
-    border, elevation = grid.border, grid.elevation
+    stride = grid.stride
+    counts = grid.counts
+    counts_list = counts.tolist()
+    border_list = grid.border.tolist()
+    elevation_list = grid.elevation.tolist()
     edges: list[tuple[float, float, float]] = []
     edge_parents: list[int] = []
-    x, y, ex, ey, cost = tree.x, tree.y, tree.ex, tree.ey, tree.cost
+    x, y, u, v, ex, ey, cost = tree.x, tree.y, tree.u, tree.v, tree.ex, tree.ey, tree.cost
     for sx, sy in samples.tolist():
         n = tree.n
         dx = ex[:n] - sx
@@ -235,44 +263,65 @@ def _grow(
         dn = math.sqrt(d2[i_near])
         if dn < 1e-9:
             continue
-        if dn > step:
-            f = step / dn
-            nx = x[i_near] + (sx - x[i_near]) * f
-            ny = y[i_near] + (sy - y[i_near]) * f
-        else:
-            nx, ny = sx, sy
-        r = min(radius_max, gamma * math.sqrt(math.log(n + 1) / (n + 1)))
+        qx, qy = float(x[i_near]), float(y[i_near])
+        f = step / dn if dn > step else 1.0
+        nx, ny = qx + (sx - qx) * f, qy + (sy - qy) * f
+        nu, nv = tree.cell_units(nx, ny)
+        # the segment nearest -> new, sample by sample (with the corner cells between samples)
+        u0, v0 = float(u[i_near]), float(v[i_near])
+        du, dv = nu - u0, nv - v0
+        worst, first, pr, pc, k = 0, -1, -1, -1, 0
+        for j, tj in enumerate(t_step):
+            c, r = int(u0 + du * tj), int(v0 + dv * tj)
+            k = r * stride + c
+            n_coll = counts_list[k]
+            if n_coll > coll_max:  # the footprint at this sample: an edge node here
+                first = j
+                break
+            if j and r != pr and c != pc:  # a corner cell makes the segment untraversable only
+                n_coll = max(n_coll, counts_list[pr * stride + c], counts_list[r * stride + pc])
+            worst = max(worst, n_coll)
+            pr, pc = r, c
+        if first >= 0:
+            tj = t_step[first]
+            edges.append((qx + (nx - qx) * tj, qy + (ny - qy) * tj, elevation_list[k]))
+            edge_parents.append(i_near)
+            continue
+        if worst > 0:
+            continue
+        is_frontier = border_list[k]
+        # choose-parent and rewire over the neighbourhood, all segments at once
+        rad = min(radius_max, gamma * math.sqrt(math.log(n + 1) / (n + 1)))
         ax = x[:n] - nx
         ay = y[:n] - ny
         da2 = ax * ax + ay * ay
-        in_range = da2 <= r * r
+        in_range = da2 <= rad * rad
         in_range[i_near] = True
         near = in_range.nonzero()[0]
-        idx, n_coll = _segment_cells(grid, x[near], y[near], nx, ny, t)
-        worst = n_coll.max(axis=1)
-        j0 = int(np.searchsorted(near, i_near))
-        if worst[j0] > coll_max:
-            first = int(np.argmax(n_coll[j0] > coll_max))
-            k = idx[j0, first]
-            fx = x[i_near] + (nx - x[i_near]) * t[first]
-            fy = y[i_near] + (ny - y[i_near]) * t[first]
-            edges.append((fx, fy, float(elevation[k])))
-            edge_parents.append(i_near)
-            continue
-        if worst[j0] > 0:
-            continue
-        is_frontier = bool(border[idx[j0, -1]])
-        seg = _segment_cost(grid, idx, np.sqrt(da2[near]), tau_weight)
-        feasible = worst == 0
+        un, vn = u[near], v[near]
+        col = (un[:, None] + (nu - un)[:, None] * t).astype(np.int64)
+        row = (vn[:, None] + (nv - vn)[:, None] * t).astype(np.int64) * stride
+        idx = row + col
+        blocked = counts[idx].max(axis=1)
+        blocked += counts[row[:, :-1] + col[:, 1:]].max(axis=1)
+        blocked += counts[row[:, 1:] + col[:, :-1]].max(axis=1)
+        feasible = blocked == 0
+        feasible[np.searchsorted(near, i_near)] = True  # checked above
+        z = grid.elevation[idx]
+        h = np.sqrt(da2[near]) * (1.0 / (len(t) - 1))
+        dz = z[:, 1:] - z[:, :-1]
+        seg = np.sqrt((h * h)[:, None] + dz * dz).sum(axis=1)
+        if tau_weight:
+            seg *= 1.0 + tau_weight * grid.traversability[idx].mean(axis=1)
         through = np.where(feasible & ~tree.frontier[near], cost[near] + seg, np.inf)
         jb = int(through.argmin())
         c_new = float(through[jb])
-        new = tree.add(nx, ny, float(elevation[idx[j0, -1]]), int(near[jb]), c_new, is_frontier)
+        new = tree.add(nx, ny, elevation_list[k], int(near[jb]), c_new, is_frontier)
         if is_frontier:
             continue
         better = feasible & (c_new + seg < cost[near] - 1e-12)
         better[jb] = False
-        for j in np.flatnonzero(better).tolist():
+        for j in better.nonzero()[0].tolist():
             tree.rewire(int(near[j]), new, c_new + float(seg[j]))
     return edges, edge_parents
 
@@ -388,7 +437,7 @@ def plan_path(
     start_z = (
         float(grid.elevation[grid.flat_index(start[:1], start[1:])][0]) if start_in_map else 0.0
     )
-    tree = _Tree(int(planner.iterations) + 1, start, start_z)
+    tree = _Tree(int(planner.iterations) + 1, start, start_z, grid)
     edges: list[tuple[float, float, float]] = []
     edge_parents: list[int] = []
     if start_in_map and grid.counts[grid.flat_index(start[:1], start[1:])][0] == 0:

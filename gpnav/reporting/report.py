@@ -233,7 +233,7 @@ def _trial_sections(b: ReportBuilder, runs: list[TrialRun], terrain_override: Te
         if not series:
             fig2.notes.append(f"env {env}: no trajectory with x and y")
             continue
-        terrain = terrain_override or _trial_terrain(env_runs[0], cache)
+        terrain = _trial_terrain(env_runs[0], cache) or terrain_override
         if terrain is None:
             fig2.notes.append(f"env {env}: terrain unknown, paths drawn without contours")
         tasks = []
@@ -341,7 +341,8 @@ def build_report(
 ) -> ReportResult:
     """Write the report of ``run_dirs`` (default: every run folder under ``reports_root``) into
     ``out_dir``. ``frame`` picks the map frame of the Fig. 3 style figure (default: the last);
-    ``terrain`` (A, B, sample or a terrain file) overrides the ground truth of the figures.
+    ``terrain`` (A, B, sample or a terrain file) is the ground truth under the map frames, and
+    of trials whose summary names no environment or terrain.
 
     A folder that is no gpnav run raises ``InputError``; so does an empty selection."""
     out = Path(out_dir)

@@ -1,14 +1,16 @@
 """Table I and the per-task method comparison, with CSV, Markdown and LaTeX writers.
 
 Table I has one row per (environment, task, method, localisation). Its metric columns are mean
-+- standard deviation over every trial of the row, failed ones included, as in the paper (which
-lists PUTN's failed T2 runs the same way); non-finite cells are left out of a mean. Roll and pitch
-are the per-trial maximum of |angle|, averaged over trials (the paper's "maximum average"). The
-standard deviation is the population one (ddof = 0), as in the trial's ``summary.json``.
++- standard deviation over the row's successful trials (a failed trial's short path or low speed
+says nothing about how the method drives); a row with no success is averaged over all its trials
+and marked "(failed)", as the paper marks PUTN's T2 row. Non-finite cells are left out of a mean.
+Roll and pitch are the per-trial maximum of |angle|, averaged over trials (the paper's "maximum
+average"). The standard deviation is the population one (ddof = 0), as in ``summary.json``.
+Success counts every trial.
 
-"Best" is judged within each task, among its rows, on the mean: the highest v_avg and success
-rate, the lowest path length, max roll and max pitch. Ties are all best; a task with one row has
-no best (a lone row wins trivially, and bold would say nothing).
+"Best" is judged within each task, among its rows, on the mean rounded as shown: the highest
+v_avg and success rate, the lowest path length, max roll and max pitch; failed rows compete only
+on success. Ties are all best; a task with one row has no best (a lone row wins trivially).
 """
 
 from __future__ import annotations
@@ -77,10 +79,12 @@ class Group:
     def key(self) -> tuple[str, str, str, str]:
         return (self.env, self.task, self.method, self.localization)
 
-    def values(self, column: str) -> np.ndarray:
-        """Finite values of ``column`` over the group's trials."""
+    def values(self, column: str, only_successes: bool = False) -> np.ndarray:
+        """Finite values of ``column`` over the group's trials (or its successful ones)."""
         out = []
-        for r in self.rows:
+        for r, ok in zip(self.rows, self.successes, strict=True):
+            if only_successes and not ok:
+                continue
             v = r.get(column)
             if isinstance(v, bool) or not isinstance(v, int | float):
                 continue
@@ -155,12 +159,14 @@ def table_one(runs: list[TrialRun]) -> Table:
         rec: dict[str, Any] = dict(
             zip(("env", "task", "method", "localization"), g.key, strict=True)
         )
-        row = [g.env, g.task, g.method, g.localization]
+        succ = g.successes
+        rec["metrics_over"] = "successful" if succ.any() else "all (none succeeded)"
+        method = g.method if succ.any() else f"{g.method} (failed)"
+        row = [g.env, g.task, method, g.localization]
         for m in TABLE_I_METRICS:
-            mean, std = mean_std(g.values(m.column))
+            mean, std = mean_std(g.values(m.column, only_successes=bool(succ.any())))
             rec[f"{m.column}_mean"], rec[f"{m.column}_std"] = mean, std
             row.append(_fmt(mean, std, m.decimals))
-        succ = g.successes
         rec["success_rate"] = float(succ.mean()) if succ.size else math.nan
         rec["successes"], rec["trials"] = int(succ.sum()), int(succ.size)
         row += [f"{succ.sum()}/{succ.size} ({100 * rec['success_rate']:.0f}%)", str(succ.size)]
@@ -169,13 +175,18 @@ def table_one(runs: list[TrialRun]) -> Table:
     bold = [[False] * len(columns) for _ in cells]
     tasks = [(r["env"], r["task"]) for r in records]
     for j, m in enumerate(TABLE_I_METRICS):
-        _mark_best(bold, tasks, 4 + j, [r[f"{m.column}_mean"] for r in records], m.higher_is_better)
+        shown = [
+            round(r[f"{m.column}_mean"], m.decimals) if r["successes"] else math.nan
+            for r in records
+        ]
+        _mark_best(bold, tasks, 4 + j, shown, m.higher_is_better)
     _mark_best(bold, tasks, 4 + len(TABLE_I_METRICS), [r["success_rate"] for r in records], True)
     caption = (
-        "Mean ± std over all trials of a row (failed ones included). Roll and pitch: the "
-        "per-trial maximum of |angle|, averaged over trials. Bold: best within a task with several "
-        "rows (highest v_avg and success, lowest length, roll and pitch). Loc.: localisation "
-        "(gt = ground truth, noisy = drift-and-noise model)."
+        "Mean ± std over the successful trials of a row ((failed): no trial succeeded, so over "
+        "all). Roll and pitch: the per-trial maximum of |angle|, averaged over trials. Success: "
+        "over every trial. Bold: best within a task with several rows (highest v_avg and "
+        "success, lowest length, roll and pitch). Loc.: localisation (gt = ground truth, noisy "
+        "= drift-and-noise model)."
     )
     return Table("table_1", "Table I: trial statistics", caption, columns, cells, bold, records)
 

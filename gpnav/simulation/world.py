@@ -83,7 +83,11 @@ class HuskyWorld:
         try:
             p.setGravity(0, 0, -9.81, physicsClientId=cid)
             p.setTimeStep(self.dt_s, physicsClientId=cid)
-            p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+            # Pyramid friction: with the cone model a skid-steered Husky on a heightfield often
+            # cannot turn at all (measured); the pyramid gives consistent skid turning.
+            p.setPhysicsEngineParameter(
+                deterministicOverlappingPairs=1, enableConeFriction=0, physicsClientId=cid
+            )
             self.ground = self._add_heightfield(terrain)
             z0 = float(terrain.height(np.array(start_xy[0]), np.array(start_xy[1])))
             orn = p.getQuaternionFromEuler([0.0, 0.0, start_yaw_rad])
@@ -94,6 +98,12 @@ class HuskyWorld:
                     orn,
                     physicsClientId=cid,
                 )
+            p.changeDynamics(
+                self.robot,
+                -1,
+                activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                physicsClientId=cid,
+            )
             for j in WHEEL_JOINTS:
                 p.changeDynamics(
                     self.robot,

@@ -33,8 +33,8 @@ def report(
         str | None,
         typer.Option(
             "--terrain",
-            help="Ground truth for the figures: A, B, sample or a terrain file (default: each"
-            " trial's environment).",
+            help="Ground truth under the map frames (Fig. 3), and of trials that name none: A, B,"
+            " sample or a terrain file.",
         ),
     ] = None,
 ) -> None:

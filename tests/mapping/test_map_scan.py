@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from gpnav.config import GpnavConfig
-from gpnav.evaluation.accuracy import coverage_2sigma, elevation_rmse, observed_cells, true_elevation
+from gpnav.evaluation.accuracy import (
+    coverage_2sigma,
+    elevation_rmse,
+    observed_cells,
+    true_elevation,
+)
 from gpnav.grid import GridGeometry, map_to_world_xy
 from gpnav.ingest.preprocess import preprocess
 from gpnav.ingest.sample import sample_terrain
@@ -30,7 +35,9 @@ def _observed(scan, local_map: LocalMap) -> np.ndarray:
 def test_sample_terrain_rmse_and_calibration(make_scan) -> None:
     terrain = sample_terrain()
     model = SGPElevationMap(CFG.sgp)
-    for index, (x, y, yaw, roll, pitch) in enumerate([(1.0, 2.0, 0.3, 0.05, -0.08), (1.4, 2.2, 0.35, 0.02, -0.1)]):
+    for index, (x, y, yaw, roll, pitch) in enumerate(
+        [(1.0, 2.0, 0.3, 0.05, -0.08), (1.4, 2.2, 0.35, 0.02, -0.1)]
+    ):
         scan = make_scan(terrain, x, y, yaw, roll, pitch, index=index)
         local_map = map_scan(scan, CFG, model)
         cells = _observed(scan, local_map)
@@ -62,7 +69,7 @@ def test_flatness_of_a_20_degree_plane(make_scan) -> None:
 
 
 def test_a_30cm_step_edge_is_found_at_the_right_cells(make_scan) -> None:
-    edge_x = 1.5
+    edge_x = 3.0
     terrain = Terrain.from_function(
         lambda x, y: np.where(x >= edge_x, 0.3, 0.0), GridGeometry.centred(40.0, 40.0, 0.05), "step"
     )
@@ -70,11 +77,14 @@ def test_a_30cm_step_edge_is_found_at_the_right_cells(make_scan) -> None:
     local_map = map_scan(scan, CFG)
     xs, ys = local_map.geometry.cell_centres()
     step = local_map["step_height"]
-    seen = np.hypot(xs, ys) < 4.5  # inside the scanned disc
-    near = seen & (np.abs(xs - edge_x) <= 0.3)
-    far = seen & (np.abs(xs - edge_x) >= 1.0)
-    assert np.all(step[near] >= 0.2)  # a 0.3 m step, smoothed by the GP
-    assert np.all(step[far] <= 0.1)
+    radius = np.hypot(xs, ys)
+    seen = (radius > 2.4) & (radius < 4.8)  # the scanned annulus (the sensor is 0.6 m high)
+    near = seen & (np.abs(xs - edge_x) <= 0.2) & (np.abs(ys) <= 2.0)  # cells either side of it
+    # the low side, a window and more away (beyond the edge only one ring reaches the top)
+    far = seen & (xs <= edge_x - 1.0)
+    assert near.sum() > 10 and far.sum() > 100
+    assert np.all(step[near] >= 0.25)  # a 0.3 m step, smoothed by the GP
+    assert np.all(step[far] <= 0.5 * CFG.robot.step_crit_m)
     tau = local_map["traversability"]
     assert np.median(tau[near]) > np.median(tau[far]) + 0.2
 

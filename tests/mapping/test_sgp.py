@@ -1,4 +1,4 @@
-"""The SGP elevation model on real GPyTorch: closed form against GPyTorch, robustness, warm starts."""
+"""The SGP elevation model on real GPyTorch: closed form, robustness, warm starts."""
 
 from __future__ import annotations
 
@@ -22,13 +22,17 @@ def _bumpy_points(n: int = 400, seed: int = 1) -> np.ndarray:
 
 
 def _config(kernel: str, **changes: object) -> SGPConfig:
-    return dataclasses.replace(SGPConfig(kernel=kernel, inducing_points=40, iterations=15), **changes)
+    return dataclasses.replace(
+        SGPConfig(kernel=kernel, inducing_points=40, iterations=15), **changes
+    )
 
 
+@pytest.mark.parametrize("mean", ["linear", "constant"])
 @pytest.mark.parametrize("kernel", KERNELS)
-def test_closed_form_posterior_matches_gpytorch(kernel: str) -> None:
+def test_closed_form_posterior_matches_gpytorch(kernel: str, mean: str) -> None:
     points = _bumpy_points()
-    model = SGPElevationMap(_config(kernel))
+    points[:, 2] += 0.1 * points[:, 0]
+    model = SGPElevationMap(_config(kernel, mean=mean))
     model.fit(points)
     query = np.random.default_rng(2).uniform(-6.0, 6.0, size=(300, 2))
     mean, variance, _ = model.predict(query)
@@ -52,13 +56,17 @@ def test_closed_form_posterior_matches_gpytorch(kernel: str) -> None:
 
     def k(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return h.outputscale_m2 * np.asarray(
-            _unit_kernel(kernel, ((a[:, None] - b[None]) ** 2).sum(-1) / h.lengthscale_m**2, h.alpha)
+            _unit_kernel(
+                kernel, ((a[:, None] - b[None]) ** 2).sum(-1) / h.lengthscale_m**2, h.alpha
+            )
         )
 
     kuu = k(xu, xu) + SGPConfig().jitter * h.outputscale_m2 * np.eye(len(xu))
     kuf, ksu = k(xu, x), k(query, xu)
     sigma = kuu + kuf @ kuf.T / h.noise_m2
-    dense_mean = h.mean_m + ksu @ np.linalg.solve(sigma, kuf @ (z - h.mean_m)) / h.noise_m2
+    mean_x = h.mean_m + x @ [h.mean_dzdx, h.mean_dzdy]
+    mean_q = h.mean_m + query @ [h.mean_dzdx, h.mean_dzdy]
+    dense_mean = mean_q + ksu @ np.linalg.solve(sigma, kuf @ (z - mean_x)) / h.noise_m2
     dense_var = (
         h.outputscale_m2
         - np.einsum("qm,mq->q", ksu, np.linalg.solve(kuu, ksu.T))

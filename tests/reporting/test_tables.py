@@ -32,11 +32,13 @@ def test_table_one_means_match_trials_csv(synthetic_reports):
     raw = _csv_rows(synthetic_reports / "trial-A-T1" / "trials.csv")
     for rec in table.records[:3]:
         mine = [r for r in raw if r["method"] == rec["method"]]
+        success = [r["success"] == "True" for r in mine]
+        ok = [r for r, s in zip(mine, success, strict=True) if s]
+        assert rec["metrics_over"] == "successful" and ok
         for col in ("v_avg", "path_length", "max_roll", "max_pitch"):
-            values = np.array([float(r[col]) for r in mine])
+            values = np.array([float(r[col]) for r in ok])
             assert rec[f"{col}_mean"] == pytest.approx(values.mean(), rel=1e-12)
             assert rec[f"{col}_std"] == pytest.approx(values.std(), rel=1e-12)
-        success = [r["success"] == "True" for r in mine]
         assert rec["trials"] == len(mine)
         assert rec["success_rate"] == pytest.approx(sum(success) / len(mine))
 
@@ -46,7 +48,7 @@ def test_best_cells_are_bold_within_a_task(synthetic_reports):
     table = table_one(runs.trials)
     col = table.columns.index("path length (m)")
     a_rows = [i for i, r in enumerate(table.records) if r["task"] == "T1"]
-    lengths = [table.records[i]["path_length_mean"] for i in a_rows]
+    lengths = [round(table.records[i]["path_length_mean"], 1) for i in a_rows]
     assert [table.bold[i][col] for i in a_rows] == [v == min(lengths) for v in lengths]
     success_col = table.columns.index("success")
     rates = [table.records[i]["success_rate"] for i in a_rows]
@@ -60,6 +62,19 @@ def test_best_cells_are_bold_within_a_task(synthetic_reports):
     assert r"$\pm$" in tex and r"\begin{tabular}" in tex
     back = list(csv.DictReader(io.StringIO(to_csv(table))))
     assert float(back[0]["v_avg_mean"]) == pytest.approx(table.records[0]["v_avg_mean"])
+
+
+def test_a_row_without_success_is_marked_failed_and_averages_all(synthetic_reports):
+    run = load_run(synthetic_reports / "trial-A-T1")
+    for r in run.rows:
+        if r["method"] == "grid-rrt":
+            r["success"] = False
+    table = table_one([run])
+    i = next(i for i, r in enumerate(table.records) if r["method"] == "grid-rrt")
+    assert table.cells[i][2] == "grid-rrt (failed)"
+    lengths = [r["path_length"] for r in run.rows if r["method"] == "grid-rrt"]
+    assert table.records[i]["path_length_mean"] == pytest.approx(np.mean(lengths))
+    assert not any(table.bold[i][4:8]), "a failed row is never best on the driving metrics"
 
 
 def test_method_comparison_uses_the_driven_oracle(synthetic_reports):

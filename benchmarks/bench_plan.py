@@ -1,0 +1,236 @@
+"""Planner benchmark: RRT* iterations per second with footprint checks, and path quality.
+
+1. Speed: ``plan_path`` (1,000 iterations, footprint checks, goal in the map) on random obstacle
+   maps of 50 x 50 and 100 x 100 cells, side by side with a straightforward RRT* (Python list of
+   nodes, linear nearest search, a Python loop over the footprint cells at every segment sample)
+   in the same run. Target: >= 10,000 iterations/s (1,000 iterations within 100 ms).
+2. Quality: the RRT* path length over the shortest footprint-feasible path of a grid search
+   (8-connected Dijkstra over the cells whose footprint holds no blocked cell), median over 20
+   random maps. Target: <= 1.10.
+
+Run: ``python benchmarks/bench_plan.py`` (``--quick`` for a smoke run). Single-threaded numpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from scipy.ndimage import gaussian_filter  # noqa: E402
+
+from gpnav.config import PlannerConfig, RobotProfile  # noqa: E402
+from gpnav.grid import GridGeometry  # noqa: E402
+from gpnav.mapping.local_map import LocalMap  # noqa: E402
+from gpnav.planning import plan_path  # noqa: E402
+from gpnav.planning.footprint import FootprintGrid  # noqa: E402
+from gpnav.planning.gridsearch import shortest_grid_path  # noqa: E402
+
+
+def random_map(cells: int, seed: int, resolution_m: float = 0.2) -> LocalMap:
+    """Smoothed noise as traversability: blobs of obstacles over about a quarter of the map."""
+    rng = np.random.default_rng(seed)
+    field = gaussian_filter(rng.standard_normal((cells, cells)), sigma=cells / 25)
+    field = (field - field.min()) / (field.max() - field.min())
+    geometry = GridGeometry.centred(cells * resolution_m, cells * resolution_m, resolution_m)
+    tau = np.where(field > np.quantile(field, 0.75), 1.0, 0.2 * field).astype(np.float32)
+    return LocalMap(geometry, {"traversability": tau, "elevation": np.zeros_like(tau)})
+
+
+def query(local_map: LocalMap, planner: PlannerConfig, robot: RobotProfile, seed: int):
+    """A start and goal (cell centres) joined by a footprint-feasible grid path at least 3 m long,
+    with start and goal free; ``None`` when the map has none (a new map is drawn)."""
+    g = local_map.geometry
+    grid = FootprintGrid.build(
+        g,
+        local_map["traversability"],
+        local_map["elevation"],
+        planner.tau_crit,
+        robot.planner_footprint_cells,
+    )
+    free = grid.free_mask()
+    rng = np.random.default_rng(seed)
+    cells = np.argwhere(free)
+    if len(cells) < 2:
+        return None
+    for _ in range(50):
+        a, b = g.cell_to_world(cells[rng.choice(len(cells), 2, replace=False)])
+        if np.hypot(*(a - b)) < 3.0:
+            continue
+        path, length = shortest_grid_path(free, g, tuple(a), tuple(b))
+        if math.isfinite(length):
+            return a, b, length
+    return None
+
+
+class NaiveRRTStar:
+    """The straightforward RRT*: lists, linear nearest search, per-sample footprint loops."""
+
+    def __init__(self, local_map: LocalMap, planner: PlannerConfig, robot: RobotProfile) -> None:
+        self.tau = local_map["traversability"].tolist()
+        self.g = local_map.geometry
+        self.p = planner
+        self.k = robot.planner_footprint_cells
+
+    def n_coll(self, x: float, y: float) -> tuple[int, bool]:
+        g = self.g
+        c = int(math.floor((x - g.origin_xy[0]) / g.resolution_m + 0.5))
+        r = int(math.floor((y - g.origin_xy[1]) / g.resolution_m + 0.5))
+        lo = self.k // 2
+        count, outside = 0, False
+        for i in range(r - lo, r - lo + self.k):
+            for j in range(c - lo, c - lo + self.k):
+                if 0 <= i < g.height and 0 <= j < g.width:
+                    count += self.tau[i][j] > self.p.tau_crit
+                else:
+                    outside = True
+        return count, outside
+
+    def segment(self, a, b) -> tuple[int, bool]:
+        d = math.dist(a, b)
+        s = max(int(math.ceil(d / (0.999 * self.g.resolution_m))), 1)
+        worst, outside = 0, False
+        for i in range(s + 1):
+            t = i / s
+            n, o = self.n_coll(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t)
+            worst, outside = max(worst, n), o
+        return worst, outside
+
+    def run(self, start, goal, iterations: int, seed: int) -> int:
+        rng = np.random.default_rng(seed)
+        xmin, xmax, ymin, ymax = self.g.extent_m
+        nodes, parent, cost, frontier = [tuple(start)], [-1], [0.0], [False]
+        edges = []
+        for _ in range(iterations):
+            if rng.random() < self.p.goal_bias:
+                s = tuple(goal)
+            else:
+                s = (xmin + rng.random() * (xmax - xmin), ymin + rng.random() * (ymax - ymin))
+            best, bd = -1, math.inf
+            for i, q in enumerate(nodes):
+                if not frontier[i] and math.dist(q, s) < bd:
+                    best, bd = i, math.dist(q, s)
+            if bd < 1e-9:
+                continue
+            q = nodes[best]
+            f = min(1.0, self.p.step_m / bd)
+            new = (q[0] + (s[0] - q[0]) * f, q[1] + (s[1] - q[1]) * f)
+            worst, outside = self.segment(q, new)
+            if worst > self.p.coll_max:
+                edges.append(new)
+                continue
+            if worst > 0:
+                continue
+            n = len(nodes)
+            r = min(self.p.near_radius_m, 13.8 * math.sqrt(math.log(n + 1) / (n + 1)))
+            near = [i for i, v in enumerate(nodes) if math.dist(v, new) <= r or i == best]
+            ok = {i: self.segment(nodes[i], new)[0] == 0 for i in near}
+            cands = [
+                (cost[i] + math.dist(nodes[i], new), i) for i in near if ok[i] and not frontier[i]
+            ]
+            c_new, p_new = min(cands)
+            nodes.append(new)
+            parent.append(p_new)
+            cost.append(c_new)
+            frontier.append(outside)
+            if outside:
+                continue
+            for i in near:
+                c = c_new + math.dist(nodes[i], new)
+                if ok[i] and c < cost[i] - 1e-12:
+                    parent[i], cost[i] = n, c  # (subtree costs left stale: a lower bound on work)
+        return len(nodes)
+
+
+def path_length(waypoints: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(waypoints[:, :2], axis=0).T).sum())
+
+
+def bench_speed(repeats: int) -> list[dict]:
+    robot = RobotProfile()
+    rows = []
+    for cells in (50, 100):
+        planner = PlannerConfig(iterations=1000)
+        m, seed = random_map(cells, 7), 7
+        q = query(m, planner, robot, seed)
+        while q is None:
+            seed += 1
+            m = random_map(cells, seed)
+            q = query(m, planner, robot, seed)
+        start, goal, _ = q
+        fast = []
+        for r in range(repeats):
+            t0 = time.perf_counter()
+            plan_path(m, tuple(goal), planner, robot, start_xy=tuple(start), seed=r)
+            fast.append(time.perf_counter() - t0)
+        naive_iterations = planner.iterations
+        naive = []
+        for r in range(max(repeats // 2, 1)):
+            t0 = time.perf_counter()
+            NaiveRRTStar(m, planner, robot).run(start, goal, naive_iterations, seed=r)
+            naive.append(time.perf_counter() - t0)
+        fast_ips = planner.iterations / statistics.median(fast)
+        naive_ips = naive_iterations / statistics.median(naive)
+        rows.append(
+            {
+                "map": f"{cells}x{cells}",
+                "ms_per_1000": 1e3 * statistics.median(fast),
+                "fast_ips": fast_ips,
+                "naive_ips": naive_ips,
+                "speedup": fast_ips / naive_ips,
+            }
+        )
+    return rows
+
+
+def bench_quality(maps: int, iterations: int, shortcut: bool) -> list[float]:
+    robot = RobotProfile()
+    planner = PlannerConfig(iterations=iterations, shortcut=shortcut)
+    ratios, seed = [], 100
+    while len(ratios) < maps:
+        seed += 1
+        m = random_map(50, seed)
+        q = query(m, planner, robot, seed)
+        if q is None:
+            continue
+        start, goal, grid_length = q
+        result = plan_path(m, tuple(goal), planner, robot, start_xy=tuple(start), seed=seed)
+        if not result.goal_reached:
+            ratios.append(math.inf)  # counted: a failure is a bad path
+            continue
+        ratios.append(path_length(result.waypoints) / grid_length)
+    return ratios
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="few repeats and maps")
+    args = parser.parse_args()
+    repeats, maps = (3, 5) if args.quick else (9, 20)
+    print("RRT* speed (1,000 iterations, 3x3 footprint, median of runs)")
+    print(f"{'map':>8} {'ms/1000 it':>11} {'it/s':>9} {'naive it/s':>11} {'speed-up':>9}")
+    for row in bench_speed(repeats):
+        print(
+            f"{row['map']:>8} {row['ms_per_1000']:>11.1f} {row['fast_ips']:>9.0f} "
+            f"{row['naive_ips']:>11.0f} {row['speedup']:>8.1f}x"
+        )
+    print(f"\nPath quality: RRT* length / grid-search length, {maps} random 50x50 maps")
+    base = PlannerConfig()
+    for iterations, shortcut in ((base.iterations, True), (base.iterations, False), (3000, False)):
+        ratios = bench_quality(maps, iterations, shortcut)
+        finite = [r for r in ratios if math.isfinite(r)]
+        print(
+            f"  iterations {iterations:>5}, shortcut {str(shortcut):>5}: median "
+            f"{statistics.median(ratios):.3f}, max {max(finite):.3f}, "
+            f"goal missed {len(ratios) - len(finite)}/{len(ratios)}"
+        )
+
+
+if __name__ == "__main__":
+    main()

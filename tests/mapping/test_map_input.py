@@ -1,0 +1,100 @@
+"""map_input and `gpnav map` over an NPZ sequence written to a temporary folder."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from gpnav import __version__
+from gpnav.config import GpnavConfig, merge
+from gpnav.errors import ConfigError
+from gpnav.ingest.sample import sample_terrain
+from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.pipeline import frame_path, map_input
+from gpnav_cli.main import app
+
+CFG = merge(GpnavConfig(), {"sgp": {"iterations": 15}})
+
+
+@pytest.fixture
+def sequence(tmp_path: Path, make_scan) -> Path:
+    """Three NPZ scans of the sample terrain (documented schema), one with too few points."""
+    folder = tmp_path / "scans"
+    folder.mkdir()
+    terrain = sample_terrain()
+    for index in range(3):
+        scan = make_scan(terrain, 0.3 * index, 0.1 * index, yaw=0.2, roll=0.03, pitch=-0.05)
+        points = scan.points if index != 2 else scan.points[:5]
+        np.savez(
+            folder / f"scan_{index}.npz",
+            points=points,
+            stamp_ns=np.int64(scan.stamp_ns + index),
+            roll=scan.roll,
+            pitch=scan.pitch,
+            yaw=scan.yaw,
+            position=scan.position,
+        )
+    return folder
+
+
+def test_sequence_writes_frames_summary_and_resumes(sequence: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    calls: list[tuple[int, int]] = []
+    result = map_input(
+        sequence, out, CFG, figures=False, progress=lambda d, t: calls.append((d, t))
+    )
+    assert result.written == [0, 1] and list(result.failed) == [2]
+    assert "too few" in result.failed[2] or "finite points" in result.failed[2]
+    assert calls[-1] == (3, 3)
+    for index in (0, 1):
+        local_map = LocalMap.load(frame_path(out, index))
+        assert local_map.frame_index == index
+        assert local_map.hyperparameters["lengthscale_m"] > 0
+        assert local_map.pose is not None and local_map.timings_s["total"] > 0
+    assert not frame_path(out, 0, ".png").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frame_count"] == 2 and summary["gpnav_version"] == __version__
+    assert summary["attitude_source"] == "file"
+    assert summary["config"]["sgp"]["iterations"] == 15
+    assert set(summary["stage_times_s"]["total"]) == {"median_s", "p95_s", "frames"}
+
+    before = frame_path(out, 0).stat().st_mtime_ns
+    again = map_input(sequence, out, CFG, figures=False)
+    assert again.skipped == [0, 1] and again.written == [] and list(again.failed) == [2]
+    assert frame_path(out, 0).stat().st_mtime_ns == before
+    assert again.timings_s["fit"]["frames"] == 2  # read back from the frames
+
+    with pytest.raises(ConfigError, match="different configuration"):
+        map_input(sequence, out, merge(CFG, {"sgp": {"inducing_points": 50}}), figures=False)
+
+    forced = map_input(sequence, out, CFG, frames=slice(1, 2), figures=True, force=True)
+    assert forced.written == [1] and forced.frame_count == 1
+    assert frame_path(out, 1, ".png").stat().st_size > 10_000
+
+
+def test_map_command(sequence: Path, tmp_path: Path) -> None:
+    runner = CliRunner()
+    out = tmp_path / "cli"
+    config = tmp_path / "fast.toml"
+    config.write_text("[sgp]\niterations = 10\n")
+    args = ["map", str(sequence), "--out", str(out), "--frames", "0:2", "--no-figures"]
+    result = runner.invoke(app, [*args, "--config", str(config)])
+    assert result.exit_code == 0, result.output
+    assert "2 frames mapped" in " ".join(result.output.split())
+    assert sorted(p.name for p in (out / "frames").iterdir()) == [
+        "frame_000000.npz",
+        "frame_000001.npz",
+    ]
+    result = runner.invoke(app, [*args, "--config", str(config)])
+    assert result.exit_code == 0
+    assert "0 frames mapped, 2 already there" in " ".join(result.output.split())
+
+    bad = runner.invoke(app, ["map", str(tmp_path / "missing.npz"), "--out", str(out)])
+    assert bad.exit_code == 2 and "no such file" in bad.output
+    assert len(bad.output.strip().splitlines()) == 1
+    bad = runner.invoke(app, ["map", str(sequence), "--frames", "a:b"])
+    assert bad.exit_code == 2
