@@ -169,6 +169,26 @@ class TrialConfig:
 
 
 @dataclass
+class BaselineConfig:
+    """The comparison methods of ``gpnav trial --method`` (gpnav/evaluation/baselines.py)."""
+
+    statistic: str = "mean"  # mean | max of the points in a cell (grid-rrt and putn-like)
+    memory_scans: int = 20  # grid-rrt fuses its last scans through the pose estimate; 1: one scan
+    fill_cells: int = 2  # grid-rrt: unknown cells this close (cells) to a known one take its height
+    init_radius_m: float = 3.0  # grid-rrt, first scan: the blind zone is the ground under the robot
+    global_resolution_m: float = 0.2  # putn-like: cell of the global map over the terrain extent
+    plane_window_cells: int = 5  # putn-like: plane-fitting window (odd)
+    min_plane_cells: int = 6  # putn-like: fewer observed cells in the window: the cell is unknown
+    roughness_crit_m: float = 0.1  # putn-like: RMS residual of the plane; beyond: untraversable
+    sparsity_crit: float = 1.0  # putn-like: share of unobserved cells in the window
+    weight_inclination: float = 0.4  # putn-like weights of plane inclination (vs slope_crit_rad),
+    weight_roughness: float = 0.4  # roughness and sparsity in its traversability
+    weight_sparsity: float = 0.2
+    unknown_cost: float = 1.0  # putn-like: a move into unknown cells costs (1 + this) x its length
+    horizon_m: float = 4.0  # putn-like follows this much of its global path, then replans
+
+
+@dataclass
 class GpnavConfig:
     """Everything gpnav can be configured with."""
 
@@ -180,6 +200,7 @@ class GpnavConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     lidar: LidarConfig = field(default_factory=LidarConfig)
     trial: TrialConfig = field(default_factory=TrialConfig)
+    baselines: BaselineConfig = field(default_factory=BaselineConfig)
 
 
 ROBOT_PROFILES: dict[str, dict[str, Any]] = {

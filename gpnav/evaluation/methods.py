@@ -3,7 +3,8 @@
 A method turns one scan and the goal (map frame) into a ``MethodStep``: the local map it built
 and the plan on it. A trial makes one method object per trial (``make_method``), so state such as
 the warm-started elevation model lives in that object. Baselines register their own factory
-with ``register_method``.
+with ``register_method`` (gpnav/evaluation/baselines.py); a factory is called as
+``factory(cfg, context)`` with the ``MethodContext`` of the trial.
 """
 
 from __future__ import annotations
@@ -18,6 +19,17 @@ from gpnav.errors import ConfigError
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.rrt_star import PlanResult
+from gpnav.simulation.terrain import Terrain
+
+
+@dataclass
+class MethodContext:
+    """What a trial tells a method beyond each scan (fixed frame, m): the ground-truth terrain
+    (for the oracle, and the extent of a global map), the start and the final goal."""
+
+    terrain: Terrain | None = None
+    start_xy: tuple[float, float] | None = None
+    goal_xy: tuple[float, float] | None = None
 
 
 @dataclass
@@ -44,7 +56,7 @@ class GpRrtMethod:
 
     name = "gp-rrt"
 
-    def __init__(self, cfg: GpnavConfig) -> None:
+    def __init__(self, cfg: GpnavConfig, context: MethodContext | None = None) -> None:
         from gpnav.mapping.sgp import SGPElevationMap
 
         self.cfg = cfg
@@ -68,16 +80,19 @@ class GpRrtMethod:
         return MethodStep(local_map, plan, t1 - t0, time.perf_counter() - t1)
 
 
-METHODS: dict[str, Callable[[GpnavConfig], Method]] = {"gp-rrt": GpRrtMethod}
+MethodFactory = Callable[[GpnavConfig, MethodContext], Method]
+METHODS: dict[str, MethodFactory] = {"gp-rrt": GpRrtMethod}
 
 
-def register_method(name: str, factory: Callable[[GpnavConfig], Method]) -> None:
-    """Make ``factory(cfg)`` available to trials as ``name``."""
+def register_method(name: str, factory: MethodFactory) -> None:
+    """Make ``factory(cfg, context)`` available to trials as ``name``."""
     METHODS[name] = factory
 
 
-def make_method(name: str, cfg: GpnavConfig) -> Method:
+def make_method(name: str, cfg: GpnavConfig, context: MethodContext | None = None) -> Method:
     """A fresh method object called ``name`` for one trial."""
+    import gpnav.evaluation.baselines  # noqa: F401  (registers grid-rrt, putn-like, oracle)
+
     if name not in METHODS:
         raise ConfigError(f"unknown method {name!r} (known: {', '.join(sorted(METHODS))})")
-    return METHODS[name](cfg)
+    return METHODS[name](cfg, context if context is not None else MethodContext())

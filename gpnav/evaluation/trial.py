@@ -35,7 +35,7 @@ import numpy as np
 from gpnav.config import GpnavConfig
 from gpnav.control.diff_drive import WaypointFollower
 from gpnav.errors import GpnavError, InputError
-from gpnav.evaluation.methods import make_method
+from gpnav.evaluation.methods import MethodContext, make_method
 from gpnav.evaluation.metrics import trajectory_metrics
 from gpnav.grid import map_to_world_xy, world_to_map_xy
 from gpnav.ingest.scan import Scan
@@ -130,7 +130,10 @@ def run_trial(
     goal = np.asarray(goal_xy, float)
     yaw0 = math.atan2(goal[1] - start[1], goal[0] - start[0])
     yaw0 += float(rng["jitter"].uniform(-1, 1)) * tc.start_jitter_yaw_rad
-    strategy = make_method(method, cfg)
+    context = MethodContext(
+        terrain, (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))
+    )
+    strategy = make_method(method, cfg, context)
     max_range = cfg.lidar.max_range_m
     if tc.sensor_max_range_m > 0:
         max_range = min(max_range, tc.sensor_max_range_m)

@@ -47,7 +47,9 @@ def bin_elevation(
     ignored. Vectorised: ``np.bincount`` for the mean, ``np.maximum.at`` for the max.
     """
     if statistic not in STATISTICS:
-        raise ConfigError(f"unknown binning statistic {statistic!r} (known: {', '.join(STATISTICS)})")
+        raise ConfigError(
+            f"unknown binning statistic {statistic!r} (known: {', '.join(STATISTICS)})"
+        )
     pts = np.asarray(points_xyz, dtype=np.float64).reshape(-1, 3)
     h, w = geometry.shape
     inside = geometry.contains(pts[:, :2])
@@ -151,8 +153,9 @@ def ground_plane_points(
     normal = rot[:, 2]
     centre = rot @ np.array([0.0, 0.0, -sensor_height_m])
     xy = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
-    z = centre[2] - (normal[0] * (xy[:, 0] - centre[0]) + normal[1] * (xy[:, 1] - centre[1])) / (
-        normal[2]
+    z = (
+        centre[2]
+        - (normal[0] * (xy[:, 0] - centre[0]) + normal[1] * (xy[:, 1] - centre[1])) / (normal[2])
     )
     return np.column_stack([xy, z])
 

@@ -52,14 +52,14 @@ def pick_frame(run: MapRun, frame: int | None) -> Path | None:
     return wanted if wanted in run.frame_paths else None
 
 
-def frame_config(local_map: LocalMap) -> tuple[GpnavConfig, str | None]:
-    """The configuration the frame was mapped with, or the defaults and a note why."""
-    if not local_map.config:
-        return GpnavConfig(), "the frame records no configuration; planner defaults used"
+def recorded_config(config: dict[str, Any], what: str) -> tuple[GpnavConfig, str | None]:
+    """The configuration a frame or plan recorded, or the defaults and a note why."""
+    if not config:
+        return GpnavConfig(), f"the {what} records no configuration; planner defaults used"
     try:
-        return from_dict(GpnavConfig, local_map.config), None
+        return from_dict(GpnavConfig, config), None
     except GpnavError as exc:
-        return GpnavConfig(), f"frame configuration unusable ({exc}); planner defaults used"
+        return GpnavConfig(), f"{what} configuration unusable ({exc}); planner defaults used"
 
 
 def _matching_plan(plans: list[PlanRun], frame_path: Path) -> PlanRun | None:
@@ -137,10 +137,13 @@ def frame_section(
             sec.notes.append(f"{run.path.name}: {what}")
             continue
         local_map = LocalMap.load(path)
-        cfg, note = frame_config(local_map)
+        match = _matching_plan(runs.plans, path)
+        if match:  # the plan run's own planner and robot settings, so its plan is reproduced
+            cfg, note = recorded_config(match.plan.get("config") or {}, "plan")
+        else:
+            cfg, note = recorded_config(local_map.config, "frame")
         if note:
             sec.notes.append(f"{run.path.name}: {note}")
-        match = _matching_plan(runs.plans, path)
         goal = _plan_goal(match, local_map) if match else None
         seed = int(match.plan.get("seed", cfg.planner.seed)) if match else cfg.planner.seed
         if goal is None:

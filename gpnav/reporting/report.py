@@ -34,6 +34,7 @@ from gpnav.reporting.tables import Table, method_comparison, table_one, write_ta
 from gpnav.simulation.terrain import Terrain
 
 DPI = 130
+SECTION_ORDER = ("Tables", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5", "Time")  # the paper's order
 
 
 @dataclass
@@ -367,6 +368,12 @@ def build_report(
     step("stage times")
     _stage_section(b, runs)
     step("HTML and Markdown")
+    b.sections.sort(
+        key=lambda sec: next(
+            (i for i, prefix in enumerate(SECTION_ORDER) if sec.title.startswith(prefix)),
+            len(SECTION_ORDER),
+        )
+    )
     from gpnav.reporting.html import render_html, render_markdown
 
     html_path, md_path = out / "report.html", out / "report.md"

@@ -38,6 +38,7 @@ class TrialRun:
     rows: list[dict[str, Any]]
     summary: dict[str, Any]
     trajectory_paths: dict[int, Path]
+    _trajectories: dict[int, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
 
     @property
     def env(self) -> str:
@@ -61,11 +62,13 @@ class TrialRun:
         path = self.trajectory_paths.get(trial)
         if path is None:
             return None
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                return {k: npz[k] for k in npz.files}
-        except Exception as exc:
-            raise InputError(f"unreadable trajectory ({type(exc).__name__})", path) from exc
+        if trial not in self._trajectories:
+            try:
+                with np.load(path, allow_pickle=False) as npz:
+                    self._trajectories[trial] = {k: npz[k] for k in npz.files}
+            except Exception as exc:
+                raise InputError(f"unreadable trajectory ({type(exc).__name__})", path) from exc
+        return self._trajectories[trial]
 
 
 @dataclass

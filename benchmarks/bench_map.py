@@ -1,0 +1,166 @@
+"""Per-frame time of each map stage against a plain GPyTorch SGPR recipe, with the RMSE of both.
+
+A VLP-16-like LiDAR (16 beams x 1875 azimuths) drives over a rough bowl-shaped terrain, so almost
+every ray hits (~28,000 points before down-sampling). Every frame is mapped twice from the same
+preprocessed points:
+
+- gpnav: ``map_scan`` with one persistent ``SGPElevationMap`` (warm starts, closed-form posterior);
+- recipe: GPyTorch's SGPR example -- a fresh model every frame, inducing points = the first 500
+  training points (learned), 50 Adam steps at lr 0.1, float32, prediction with ``model.eval()``.
+
+RMSE is over the cells that hold a point. Run:  python benchmarks/bench_map.py [--frames N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gpytorch
+import numpy as np
+import torch
+
+from gpnav.config import GpnavConfig, merge
+from gpnav.evaluation.accuracy import elevation_rmse, observed_cells
+from gpnav.grid import GridGeometry
+from gpnav.ingest.preprocess import preprocess
+from gpnav.ingest.scan import Scan
+from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.pipeline import STAGES, grid_geometry, map_scan
+from gpnav.mapping.sgp import SGPElevationMap
+from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.terrain import Terrain
+
+
+def rough_bowl(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Rough hills (0.1-1 m features) in a bowl that rises ~0.3 m per metre at 60 m."""
+    r2 = x * x + y * y
+    return (
+        0.5 * np.sin(0.4 * x) * np.cos(0.3 * y)
+        + 0.15 * np.sin(1.3 * x + 0.7 * y)
+        + 0.08 * np.cos(2.1 * x - 1.7 * y)
+        + 0.0035 * r2
+    )
+
+
+def make_scans(count: int) -> tuple[Terrain, list[Scan]]:
+    terrain = Terrain.from_function(rough_bowl, GridGeometry.centred(200.0, 200.0, 0.25), "bowl")
+    lidar = Lidar()
+    scans = []
+    for i in range(count):
+        x, y, yaw = -2.0 + 0.35 * i, 1.0 + 0.1 * i, 0.3 + 0.04 * i
+        roll, pitch = 0.04 * np.sin(i), -0.05 + 0.03 * np.cos(i)
+        position = np.array([x, y, float(terrain.height(np.array(x), np.array(y))) + 0.6])
+        points, _ = lidar.cast(terrain, position, rotation_rpy(roll, pitch, yaw))
+        scans.append(Scan(points, i, roll=roll, pitch=pitch, yaw=yaw, position=position, index=i))
+    return terrain, scans
+
+
+class RecipeSGPR(gpytorch.models.ExactGP):
+    """GPyTorch's SGPR example model."""
+
+    def __init__(self, x: torch.Tensor, y: torch.Tensor, likelihood) -> None:
+        super().__init__(x, y, likelihood)
+        self.mean_module = gpytorch.means.ConstantMean()
+        self.base_covar_module = gpytorch.kernels.ScaleKernel(gpytorch.kernels.RBFKernel())
+        self.covar_module = gpytorch.kernels.InducingPointKernel(
+            self.base_covar_module, inducing_points=x[:500, :].clone(), likelihood=likelihood
+        )
+
+    def forward(self, x: torch.Tensor):
+        return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
+
+
+def recipe_map(points: np.ndarray, geometry: GridGeometry) -> tuple[np.ndarray, np.ndarray]:
+    x = torch.tensor(points[:, :2], dtype=torch.float32)
+    y = torch.tensor(points[:, 2], dtype=torch.float32)
+    likelihood = gpytorch.likelihoods.GaussianLikelihood()
+    model = RecipeSGPR(x, y, likelihood)
+    model.train()
+    likelihood.train()
+    optimizer = torch.optim.Adam(model.parameters(), lr=0.1)
+    mll = gpytorch.mlls.ExactMarginalLogLikelihood(likelihood, model)
+    for _ in range(50):
+        optimizer.zero_grad()
+        loss = -mll(model(x), y)
+        loss.backward()
+        optimizer.step()
+    model.eval()
+    likelihood.eval()
+    xs, ys = geometry.cell_centres()
+    query = torch.tensor(np.stack([xs.ravel(), ys.ravel()], 1), dtype=torch.float32)
+    with torch.no_grad():
+        latent = model(query)
+    return latent.mean.numpy().reshape(geometry.shape), latent.variance.numpy().reshape(
+        geometry.shape
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=8)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads for the recipe")
+    parser.add_argument("--sweep", action="store_true", help="also sweep inducing points / voxel")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+
+    cfg = GpnavConfig()
+    t = time.perf_counter()
+    terrain, scans = make_scans(args.frames + 1)
+    raw = [len(s.points) for s in scans]
+    cast_s = time.perf_counter() - t
+    print(f"{len(scans)} scans, {np.median(raw):.0f} points each (cast in {cast_s:.1f} s)")
+    geometry = grid_geometry(cfg)
+
+    def run(cfg: GpnavConfig) -> tuple[dict[str, list[float]], list[float], int]:
+        model = SGPElevationMap(cfg.sgp)
+        times: dict[str, list[float]] = {s: [] for s in STAGES}
+        rmse, sizes = [], []
+        for i, scan in enumerate(scans):
+            local_map = map_scan(scan, cfg, model)
+            points = preprocess(scan, cfg.preprocess, cfg.grid)
+            if i == 0:
+                continue  # the cold start (and library imports) is not a per-frame cost
+            sizes.append(len(points))
+            for s in STAGES:
+                times[s].append(local_map.timings_s[s])
+            rmse.append(elevation_rmse(local_map, terrain, observed_cells(points, geometry)))
+        return times, rmse, int(np.median(sizes))
+
+    times, rmse, size = run(cfg)
+    recipe_t, recipe_rmse = [], []
+    for scan in scans[1:]:
+        t0 = time.perf_counter()
+        points = preprocess(scan, cfg.preprocess, cfg.grid)
+        mean, variance = recipe_map(points, geometry)
+        recipe_t.append(time.perf_counter() - t0)
+        lm = LocalMap(geometry, {"elevation": mean, "variance": variance}, pose=scan.pose)
+        recipe_rmse.append(elevation_rmse(lm, terrain, observed_cells(points, geometry)))
+
+    print(f"\nper frame over {len(recipe_t)} warm frames, {size} points after preprocessing")
+    print(f"{'stage':<16}{'median ms':>10}{'p95 ms':>10}")
+    for s in STAGES:
+        print(
+            f"{s:<16}{np.median(times[s]) * 1e3:>10.1f}{np.percentile(times[s], 95) * 1e3:>10.1f}"
+        )
+    ours = float(np.median(times["total"]))
+    theirs = float(np.median(recipe_t))
+    print(f"{'recipe total':<16}{theirs * 1e3:>10.1f}{np.percentile(recipe_t, 95) * 1e3:>10.1f}")
+    print(f"\nspeed-up (median total): {theirs / ours:.1f}x")
+    print(f"RMSE over observed cells: gpnav {np.mean(rmse):.4f} m, ", end="")
+    print(f"recipe {np.mean(recipe_rmse):.4f} m")
+
+    if args.sweep:
+        print("\nsweep (warm frames): inducing, voxel -> median total ms, RMSE m")
+        for m in (40, 60, 80, 120, 160):
+            for voxel in (0.1, 0.15, 0.2):
+                c = merge(
+                    cfg, {"sgp": {"inducing_points": m}, "preprocess": {"voxel_size_m": voxel}}
+                )
+                t, r, n = run(c)
+                total_ms = np.median(t["total"]) * 1e3
+                print(f"  m={m:<4} voxel={voxel:<5} n={n:<5} {total_ms:7.1f} ms  {np.mean(r):.4f}")
+
+
+if __name__ == "__main__":
+    main()
