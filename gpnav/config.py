@@ -158,6 +158,8 @@ class TrialConfig:
     rolling_friction: float = 0.01
     spinning_friction: float = 0.01
     wheel_force_n: float = 80.0  # maximum torque of each wheel motor, N m
+    wheel_contact_stiffness: float = 1e6  # N/m; the URDF's soft 3e4 lets wheels sink and jam
+    wheel_contact_damping: float = 1e4  # N s/m
     wheel_axial_friction_scale: float = 0.3  # friction along the axle, as a share of lateral:
     # skid-steer tyres slip sideways; with 1.0 a Husky cannot turn in place (measured)
     localization: str = "gt"  # gt (ground truth) | noisy (drift-and-noise model, like ALOAM)
@@ -174,7 +176,7 @@ class BaselineConfig:
 
     statistic: str = "mean"  # mean | max of the points in a cell (grid-rrt and putn-like)
     memory_scans: int = 20  # grid-rrt fuses its last scans through the pose estimate; 1: one scan
-    fill_cells: int = 2  # grid-rrt: unknown cells this close (cells) to a known one take its height
+    fill_cells: int = 3  # grid-rrt: unknown cells this close (cells) to a known one take its height
     init_radius_m: float = 3.0  # grid-rrt, first scan: the blind zone is the ground under the robot
     global_resolution_m: float = 0.2  # putn-like: cell of the global map over the terrain extent
     plane_window_cells: int = 5  # putn-like: plane-fitting window (odd)

@@ -65,7 +65,7 @@ class WaypointFollower:
         return self.waypoints[-1] if len(self.waypoints) else None
 
     def command(self, pose_xy_yaw: np.ndarray) -> tuple[float, float]:
-        """(v, w) for the current pose; advances past waypoints within tolerance; (0, 0) when done."""
+        """(v, w) for the pose; skips waypoints within tolerance; (0, 0) when done."""
         tol = self.cfg.waypoint_tolerance_m
         while not self.done:
             d = np.hypot(*(self.waypoints[self.index] - pose_xy_yaw[:2]))

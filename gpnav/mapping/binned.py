@@ -8,9 +8,12 @@ A single VLP-16 scan covers only about a quarter of a 10 m map at 0.2 m (measure
 nothing within about 2 m, rings 0.4-0.9 m apart beyond), so, like elevation_mapping (Fankhauser et
 al.), ``BinnedElevationMap`` fuses the last ``memory_scans`` scans through the robot's pose
 estimate, knows the ground under its own footprint, and at the first scan initialises the blind
-zone within ``init_radius_m`` to the ground plane under the robot. Those prior cells are used only
-where no point fell. Gaps of at most ``2 * fill_cells`` cells between observed cells (the rings)
-take the height of the nearest observed cell; every other cell stays unknown.
+zone within ``init_radius_m`` to the ground plane under the robot. That plane is levelled by the
+robot's roll and pitch and passes at the median height of the scan's nearest points (the innermost
+ring), so it needs no sensor height. Those prior cells are used only where no point fell. Unknown
+cells within ``fill_cells`` of an observed cell take its height: that bridges the gaps between
+rings (at most ``2 * fill_cells`` cells) and the last ring's distance to the 5 m crop; every other
+cell stays unknown.
 
 Layers (the same names as the GP map): ``elevation`` (m, relative to the sensor, NaN unknown),
 ``variance`` (0 where known, ``UNKNOWN_VARIANCE_M2`` where unknown, so the uncertainty mask of
@@ -142,22 +145,28 @@ def grid_layers(elevation_m: np.ndarray, geometry: GridGeometry, cfg: GpnavConfi
 
 
 def ground_plane_points(
-    roll_rad: float, pitch_rad: float, xy_m: np.ndarray, sensor_height_m: float
+    roll_rad: float, pitch_rad: float, xy_m: np.ndarray, ground_z_m: float
 ) -> np.ndarray:
     """Points (N, 3) of the ground plane under the robot at levelled-frame ``xy_m`` (N, 2).
 
-    The plane is the body's ground plane (z = -sensor_height_m in the body frame) levelled by the
-    robot's roll and pitch: what the robot knows of the ground it stands on.
+    The plane is parallel to the robot's base (its normal is the body z axis levelled by roll and
+    pitch) and passes through (0, 0, ``ground_z_m``): what the robot knows of the ground under it.
     """
-    rot = levelling_rotation(roll_rad, pitch_rad)
-    normal = rot[:, 2]
-    centre = rot @ np.array([0.0, 0.0, -sensor_height_m])
+    normal = levelling_rotation(roll_rad, pitch_rad)[:, 2]
     xy = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
-    z = (
-        centre[2]
-        - (normal[0] * (xy[:, 0] - centre[0]) + normal[1] * (xy[:, 1] - centre[1])) / (normal[2])
-    )
+    z = ground_z_m - (normal[0] * xy[:, 0] + normal[1] * xy[:, 1]) / normal[2]
     return np.column_stack([xy, z])
+
+
+def ground_height_m(points_xyz: np.ndarray, fallback_m: float, share: float = 0.1) -> float:
+    """Height of the ground under the sensor (levelled frame): the median z of the ``share`` of
+    points nearest to it horizontally (the innermost ring); ``fallback_m`` without points."""
+    pts = np.asarray(points_xyz, dtype=np.float64).reshape(-1, 3)
+    if len(pts) == 0:
+        return float(fallback_m)
+    dist = np.hypot(pts[:, 0], pts[:, 1])
+    k = max(int(len(pts) * share), 1)
+    return float(np.median(pts[np.argpartition(dist, k - 1)[:k], 2]))
 
 
 def _rot_z(yaw: float) -> np.ndarray:
@@ -184,7 +193,7 @@ class BinnedElevationMap:
         self.prior: deque[np.ndarray] = deque(maxlen=max(int(b.memory_scans), 1) + 1)
         self._started = False
 
-    def _prior_points(self, scan: Scan, geometry: GridGeometry) -> np.ndarray:
+    def _prior_points(self, scan: Scan, points: np.ndarray, geometry: GridGeometry) -> np.ndarray:
         """Ground-plane points of the robot's footprint, and of the blind zone at the first scan."""
         robot = self.cfg.robot
         r = geometry.resolution_m
@@ -198,7 +207,8 @@ class BinnedElevationMap:
             xy = np.vstack([xy, np.column_stack([cx[disc], cy[disc]])])
         roll = float(scan.roll or 0.0)
         pitch = float(scan.pitch or 0.0)
-        return ground_plane_points(roll, pitch, xy, robot.sensor_height_m)
+        ground = ground_height_m(points, -robot.sensor_height_m)
+        return ground_plane_points(roll, pitch, xy, ground)
 
     def update(self, scan: Scan, geometry: GridGeometry) -> LocalMap:
         """Add ``scan`` (raises InputError when no point survives preprocessing) and return the
@@ -207,7 +217,7 @@ class BinnedElevationMap:
 
         t0 = time.perf_counter()
         points = preprocess(scan, self.cfg.preprocess, self.cfg.grid)
-        prior = self._prior_points(scan, geometry)
+        prior = self._prior_points(scan, points, geometry)
         self._started = True
         pose = scan.pose
         t1 = time.perf_counter()

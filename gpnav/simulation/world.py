@@ -112,6 +112,8 @@ class HuskyWorld:
                     rollingFriction=self.cfg.rolling_friction,
                     spinningFriction=self.cfg.spinning_friction,
                     anisotropicFriction=[1.0, self.cfg.wheel_axial_friction_scale, 1.0],
+                    contactStiffness=self.cfg.wheel_contact_stiffness,
+                    contactDamping=self.cfg.wheel_contact_damping,
                     physicsClientId=cid,
                 )
             self.command(0.0, 0.0)
@@ -200,7 +202,7 @@ class HuskyWorld:
         top = float(np.max(self.terrain.heights)) + 10.0
         bottom = float(np.min(self.terrain.heights)) - 10.0
         hit = p.rayTest([x, y, top], [x, y, bottom], physicsClientId=self.client)
-        for body, _, frac, pos, _ in hit:
+        for body, _, _, pos, _ in hit:
             if body == self.ground:
                 return float(pos[2])
         return float("nan")
