@@ -101,7 +101,11 @@ class PlannerConfig:
     near_radius_m: float = 1.0
     goal_bias: float = 0.05
     goal_tolerance_m: float = 0.5
-    tau_crit: float = 0.3
+    # Cells with tau above this block a footprint. The authors' 0.3 (env B) and 0.4 (env A) were
+    # thresholds on per-map min-max normalised traversability; on gpnav's absolute scale a plain
+    # 15 deg slope already scores about 0.7 (its 5 x 5 window rises 0.3 m = step_crit), so the
+    # absolute-scale defaults are 0.6 (B) and 0.7 (A).
+    tau_crit: float = 0.6
     coll_max: int = 3
     traversability_cost: float = 0.0  # weight of the mean tau along an edge, added to 3D length
     alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)

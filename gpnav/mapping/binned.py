@@ -7,13 +7,13 @@ would do without the GP's interpolation, so that ``grid-rrt`` measures what the 
 A single VLP-16 scan covers only about a quarter of a 10 m map at 0.2 m (measured on flat ground:
 nothing within about 2 m, rings 0.4-0.9 m apart beyond), so, like elevation_mapping (Fankhauser et
 al.), ``BinnedElevationMap`` fuses the last ``memory_scans`` scans through the robot's pose
-estimate, knows the ground under its own footprint, and at the first scan initialises the blind
-zone within ``init_radius_m`` to the ground plane under the robot. That plane is levelled by the
-robot's roll and pitch and passes at the median height of the scan's nearest points (the innermost
-ring), so it needs no sensor height. Those prior cells are used only where no point fell. Unknown
-cells within ``fill_cells`` of an observed cell take its height: that bridges the gaps between
-rings (at most ``2 * fill_cells`` cells) and the last ring's distance to the 5 m crop; every other
-cell stays unknown.
+estimate, and at the first scan initialises its footprint and the blind zone within
+``init_radius_m`` to the ground plane under the robot (later, the ground it drives on was seen).
+That plane is levelled by the robot's roll and pitch and passes at the median height of the scan's
+nearest points (the innermost ring), so it needs no sensor height; it is used only where no point
+fell. Unknown cells within ``fill_cells`` of an observed cell take its height: that bridges the
+gaps between rings (at most ``2 * fill_cells`` cells) and the last ring's distance to the 5 m
+crop; every other cell stays unknown.
 
 Layers (the same names as the GP map): ``elevation`` (m, relative to the sensor, NaN unknown),
 ``variance`` (0 where known, ``UNKNOWN_VARIANCE_M2`` where unknown, so the uncertainty mask of
@@ -190,18 +190,17 @@ class BinnedElevationMap:
             )
         self.cfg = cfg
         self.points: deque[np.ndarray] = deque(maxlen=max(int(b.memory_scans), 1))
-        self.prior: deque[np.ndarray] = deque(maxlen=max(int(b.memory_scans), 1) + 1)
-        self._started = False
+        self.prior: np.ndarray | None = None  # fixed frame: the first scan's ground plane
 
-    def _prior_points(self, scan: Scan, points: np.ndarray, geometry: GridGeometry) -> np.ndarray:
-        """Ground-plane points of the robot's footprint, and of the blind zone at the first scan."""
+    def _initial_ground(self, scan: Scan, points: np.ndarray, geometry: GridGeometry) -> np.ndarray:
+        """Ground-plane points (levelled frame) of the robot's footprint and its blind zone."""
         robot = self.cfg.robot
         r = geometry.resolution_m
         xs = np.arange(-robot.length_m / 2, robot.length_m / 2 + 1e-9, r / 2)
         ys = np.arange(-robot.width_m / 2, robot.width_m / 2 + 1e-9, r / 2)
         xy = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
         radius = float(self.cfg.baselines.init_radius_m)
-        if not self._started and radius > 0:
+        if radius > 0:
             cx, cy = geometry.cell_centres()
             disc = np.hypot(cx, cy) <= radius
             xy = np.vstack([xy, np.column_stack([cx[disc], cy[disc]])])
@@ -217,18 +216,18 @@ class BinnedElevationMap:
 
         t0 = time.perf_counter()
         points = preprocess(scan, self.cfg.preprocess, self.cfg.grid)
-        prior = self._prior_points(scan, points, geometry)
-        self._started = True
         pose = scan.pose
         t1 = time.perf_counter()
         if pose is None:  # no pose: this scan alone, in its own frame
-            local_pts, local_prior = points, prior
+            local_pts, local_prior = points, self._initial_ground(scan, points, geometry)
         else:
             to_world = _rot_z(float(pose[5]))
+            if self.prior is None:
+                ground = self._initial_ground(scan, points, geometry)
+                self.prior = ground @ to_world.T + pose[:3]
             self.points.append(points @ to_world.T + pose[:3])
-            self.prior.append(prior @ to_world.T + pose[:3])
             local_pts = (np.concatenate(self.points) - pose[:3]) @ to_world
-            local_prior = (np.concatenate(self.prior) - pose[:3]) @ to_world
+            local_prior = (self.prior - pose[:3]) @ to_world
         statistic = self.cfg.baselines.statistic
         observed, _ = bin_elevation(local_pts, geometry, statistic)
         prior_z, _ = bin_elevation(local_prior, geometry, "mean")

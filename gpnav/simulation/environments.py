@@ -60,17 +60,18 @@ TASKS: dict[str, Task] = {
 }
 
 # Configuration overrides per environment (nested, for gpnav.config.merge), after the authors'
-# launch files: the Husky's critical slope and flatness, the planner's tau_crit and iterations,
-# and the replanning distance to the end of the path (the trial config's).
+# launch files: the Husky's critical slope and flatness, the planner's iterations and the
+# replanning distance to the end of the path (the trial config's). tau_crit is the authors' value
+# moved to gpnav's absolute traversability scale (see PlannerConfig.tau_crit).
 ENV_PRESETS: dict[str, dict] = {
     "A": {
         "robot": {"slope_crit_rad": 0.5236, "flatness_crit_rad": 0.5236},
-        "planner": {"tau_crit": 0.4, "iterations": 1200},
+        "planner": {"tau_crit": 0.7, "iterations": 1200},
         "trial": {"replan_distance_m": 1.8},
     },
     "B": {
         "robot": {"slope_crit_rad": 0.436, "flatness_crit_rad": 0.436},
-        "planner": {"tau_crit": 0.3, "iterations": 1000},
+        "planner": {"tau_crit": 0.6, "iterations": 1000},
         "trial": {"replan_distance_m": 1.4},
     },
 }

@@ -37,8 +37,19 @@ def real_reports(tmp_path_factory) -> Path:
     map_input(SAMPLE_NPZ, root / "map-sample", GpnavConfig(), frames=range(2, 4), figures=False)
     frame = root / "map-sample" / "frames" / "frame_000003.npz"
     result = CliRunner().invoke(
-        app, ["plan", str(frame), "--goal", "4,2", "--out", str(root / "plan-sample"),
-              "--seed", "3", "--iterations", "300"]
+        app,
+        [
+            "plan",
+            str(frame),
+            "--goal",
+            "4,2",
+            "--out",
+            str(root / "plan-sample"),
+            "--seed",
+            "3",
+            "--iterations",
+            "300",
+        ],
     )
     assert result.exit_code in (0, 1), result.output
     cfg = merge(
@@ -46,8 +57,14 @@ def real_reports(tmp_path_factory) -> Path:
         {"trial": {"timeout_s": 20.0}, "planner": {"iterations": 300, "tau_crit": 0.6}},
     )
     run_trials(
-        sample_terrain(), start_xy=(-2.0, -1.0), goal_xy=(0.5, 0.0), n=1, cfg=cfg, seed=0,
-        workers=1, out_dir=root / "trial-sample-gentle",
+        n=1,
+        cfg=cfg,
+        out_dir=root / "trial-sample-gentle",
+        start_xy=(-2.0, -1.0),
+        goal_xy=(0.5, 0.0),
+        terrain=sample_terrain(),
+        task="gentle",
+        seed=0,
     )
     return root
 
@@ -55,8 +72,17 @@ def real_reports(tmp_path_factory) -> Path:
 def test_report_from_a_real_run(real_reports, tmp_path):
     out = tmp_path / "report"
     result = CliRunner().invoke(
-        app, ["report", str(real_reports / "trial-sample-gentle"), str(real_reports / "map-sample"),
-              str(real_reports / "plan-sample"), "--out", str(out), "--terrain", "sample"]
+        app,
+        [
+            "report",
+            str(real_reports / "trial-sample-gentle"),
+            str(real_reports / "map-sample"),
+            str(real_reports / "plan-sample"),
+            "--out",
+            str(out),
+            "--terrain",
+            "sample",
+        ],
     )
     assert result.exit_code == 0, result.output
     meta = json.loads((out / "report.json").read_text())
