@@ -91,8 +91,9 @@ def register_method(name: str, factory: MethodFactory) -> None:
 
 def make_method(name: str, cfg: GpnavConfig, context: MethodContext | None = None) -> Method:
     """A fresh method object called ``name`` for one trial."""
-    import gpnav.evaluation.baselines  # noqa: F401  (registers grid-rrt, putn-like, oracle)
-
     if name not in METHODS:
         raise ConfigError(f"unknown method {name!r} (known: {', '.join(sorted(METHODS))})")
     return METHODS[name](cfg, context if context is not None else MethodContext())
+
+
+from gpnav.evaluation import baselines as _baselines  # noqa: E402, F401  (registers them)

@@ -43,6 +43,17 @@ from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.localization import Localization
 from gpnav.simulation.terrain import Terrain
 
+# Row columns measured in wall-clock time: the only ones that differ when a seed is rerun.
+WALL_CLOCK_KEYS = (
+    "map_time_total_s",
+    "map_time_median_s",
+    "plan_time_total_s",
+    "plan_time_median_s",
+    "physics_time_s",
+    "sensing_time_s",
+    "wall_time_s",
+    "real_time_factor",
+)
 END_REASONS = ("goal", "localization", "tipped", "stuck", "no_path", "timeout")
 TRAJECTORY_KEYS = (
     "t",

@@ -178,7 +178,9 @@ def draw_attitude(
             lw=1.0,
             label=f"limit ±{limit_rad:.3f} rad" if sign == 1 else None,
         )
-    ax.set_ylim(-1.15 * limit_rad, 1.15 * limit_rad)
+    peak = max((float(np.nanmax(np.abs(s.get(angle)))) for s in series), default=0.0)
+    half = max(1.15 * limit_rad, 1.05 * peak)  # the limits always in view, never clip the data
+    ax.set_ylim(-half, half)
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{angle} (rad)")
     ax.set_title(title)

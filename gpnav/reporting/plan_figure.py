@@ -11,6 +11,7 @@ import numpy as np
 from gpnav.atomic import write_with
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.rrt_star import PlanResult
+from gpnav.reporting.map_panels import PANELS
 
 
 def draw_plan(ax, local_map: LocalMap, result: PlanResult, goal_xy=None) -> None:
@@ -24,7 +25,7 @@ def draw_plan(ax, local_map: LocalMap, result: PlanResult, goal_xy=None) -> None
         local_map["traversability"],
         origin="lower",
         extent=g.extent_m,
-        cmap="viridis",
+        cmap=PANELS["traversability"][2],  # purple = safe, red = unsafe, as in map panels
         vmin=0.0,
         vmax=1.0,
         interpolation="nearest",

@@ -270,9 +270,8 @@ def _trial_sections(b: ReportBuilder, runs: list[TrialRun], terrain_override: Te
             ax_all, ax_safe = fig.subplots(1, 2, sharey=True)
             F.draw_velocity(ax_all, vel, f"{env}/{task}: every trial ({len(vel)})")
             best = safest_trial(vel)
-            F.draw_velocity(
-                ax_safe, [best], f"{env}/{task}: safest trial (#{best.trial}, {best.label})"
-            )
+            which = "safest trial" if best.success else "least tilted trial (none succeeded)"
+            F.draw_velocity(ax_safe, [best], f"{env}/{task}: {which} #{best.trial}, {best.label}")
             b.add_figure(
                 fig4,
                 fig,

@@ -70,8 +70,9 @@ class HuskyWorld:
         start_yaw_rad: float,
         cfg: TrialConfig | None = None,
     ) -> None:
-        import pybullet as p
-        import pybullet_data
+        with _quiet_stdio():  # pybullet prints its build time on import
+            import pybullet as p
+            import pybullet_data
 
         self._p = p
         self.cfg = cfg or TrialConfig()

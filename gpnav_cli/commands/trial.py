@@ -20,7 +20,14 @@ def trial(
         str | None, typer.Option("--task", help="Task T1..T4 (its start and goal).")
     ] = None,
     n: Annotated[int, typer.Option("--n", min=1, help="Number of trials.")] = 10,
-    method: Annotated[str, typer.Option("--method", help="Navigation method.")] = "gp-rrt",
+    method: Annotated[
+        str,
+        typer.Option(
+            "--method",
+            help="Navigation method(s), comma-separated: gp-rrt, grid-rrt, putn-like, oracle; "
+            "each runs the same seeds into its own folder (suffix -<method>[-noisy]).",
+        ),
+    ] = "gp-rrt",
     workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = 1,
     seed: Annotated[int, typer.Option("--seed", help="Base seed; trial i uses seed + i.")] = 0,
     out: Annotated[
@@ -45,11 +52,9 @@ def trial(
     ] = None,
 ) -> None:
     """Run N closed-loop trials; an interrupted run resumes with the trials it lacks."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from gpnav.config import GpnavConfig, load_config, merge
     from gpnav.errors import InputError
-    from gpnav.evaluation.runner import run_trials
     from gpnav.simulation.environments import ENV_PRESETS
     from gpnav.simulation.environments import task as get_task
 
@@ -82,11 +87,48 @@ def trial(
         loaded = load_terrain(terrain)
     where = env if env is not None else terrain.stem
     label = chosen.name if chosen is not None and start is None and goal is None else "custom"
-    out_dir = out or Path("reports") / f"trial-{where}-{label}"
+    base_dir = out or Path("reports") / f"trial-{where}-{label}"
+    methods = [m.strip() for m in method.split(",") if m.strip()]
+    if not methods:
+        raise InputError("--method: give at least one method name")
+    for method in methods:
+        out_dir = _run_folder(base_dir, method, cfg.trial.localization)
+        _run_method(
+            method,
+            out_dir,
+            n,
+            cfg,
+            start_xy,
+            goal_xy,
+            env,
+            loaded,
+            label,
+            where,
+            seed,
+            workers,
+            record,
+        )
+
+
+def _run_folder(base: Path, method: str, localization: str) -> Path:
+    """One folder per (env, task, method, localisation): ``base`` is gp-rrt with ground truth,
+    others ``base-<method>[-<localisation>]``."""
+    suffix = ("" if method == "gp-rrt" else f"-{method}") + (
+        "" if localization == "gt" else f"-{localization}"
+    )
+    return base.with_name(base.name + suffix) if suffix else base
+
+
+def _run_method(
+    method, out_dir, n, cfg, start_xy, goal_xy, env, loaded, label, where, seed, workers, record
+) -> None:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from gpnav.evaluation.runner import run_trials
 
     columns = ("{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=False) as bar:
-        job = bar.add_task(f"trials {where} {label}", total=n)
+        job = bar.add_task(f"trials {where} {label} {method}", total=n)
 
         def progress(done: int, total: int) -> None:
             bar.update(job, completed=done, total=total)

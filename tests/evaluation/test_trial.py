@@ -11,14 +11,14 @@ import torch
 from typer.testing import CliRunner
 
 from gpnav.config import GpnavConfig, TrialConfig, merge
-from gpnav.evaluation.runner import read_trials_csv, run_trials, trajectory_path
+from gpnav.evaluation.runner import read_trials_csv, run_trials, trajectory_path, write_trials_csv
+from gpnav.evaluation.trial import WALL_CLOCK_KEYS
 from gpnav.grid import GridGeometry
 from gpnav.simulation.localization import Localization
 from gpnav.simulation.terrain import Terrain
 from gpnav_cli.main import app
 
 START, GOAL = (-3.0, -1.0), (4.0, 1.5)  # 7.4 m: beyond the 5 m half-map, so a sub-goal first
-TIMING = ("time_s", "wall", "real_time_factor")  # wall-clock columns differ between runs
 
 
 def gentle() -> Terrain:
@@ -36,7 +36,7 @@ def small_cfg() -> GpnavConfig:
 
 
 def _simulated(row: dict) -> dict:
-    return {k: v for k, v in row.items() if not any(t in k for t in TIMING) or k == "time_s"}
+    return {k: v for k, v in row.items() if k not in WALL_CLOCK_KEYS}
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +54,7 @@ def test_short_trials_reach_the_goal_and_write_three_outputs(run_dir):
     assert all(r["success"] and r["end_reason"] == "goal" for r in rows)
     for r in rows:
         assert r["final_goal_distance_m"] <= 0.5
-        assert 7.0 < r["path_length"] < 10.0  # about the 7.4 m straight line
+        assert 6.7 < r["path_length"] < 10.0  # 7.4 m straight line, less the 0.5 m tolerance
         assert r["plans"] >= 2  # a sub-goal, then a replan
         assert 0.2 < r["v_avg"] <= 0.75
         assert r["max_roll"] < 0.3 and r["max_pitch"] < 0.3
@@ -77,8 +77,6 @@ def test_resume_reruns_only_missing_trials_with_the_same_results(run_dir, tmp_pa
     shutil.copytree(out, copy)
     rows = read_trials_csv(copy / "trials.csv")
     trajectory_path(copy, 0).unlink()  # trial 0 lost its trajectory
-    from gpnav.evaluation.runner import write_trials_csv
-
     write_trials_csv(copy / "trials.csv", [rows[0]])  # trial 1 lost its row
     again = run_trials(2, small_cfg(), copy, START, GOAL, terrain=gentle(), seed=5)
     assert again.ran == [0, 1] and again.skipped == []

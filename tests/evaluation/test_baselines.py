@@ -1,0 +1,126 @@
+"""The baselines of ``gpnav trial --method``: their map and plan pieces, and short real trials."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gpnav.config import BaselineConfig, GpnavConfig, RobotProfile, merge
+from gpnav.errors import ConfigError
+from gpnav.evaluation.methods import METHODS, make_method
+from gpnav.grid import GridGeometry
+from gpnav.mapping.binned import bin_elevation, fill_gaps, finite_difference_slope
+from gpnav.mapping.global_map import plan_global, plane_fit_traversability
+from gpnav.simulation.terrain import Terrain
+
+GEOMETRY = GridGeometry.centred(4.0, 4.0, 0.2)  # 20 x 20 cells
+
+
+def test_bin_elevation_mean_and_max_per_cell() -> None:
+    pts = np.array([[0.1, 0.1, 1.0], [0.15, 0.05, 3.0], [1.0, 1.0, -2.0], [9.0, 9.0, 5.0]])
+    mean, count = bin_elevation(pts, GEOMETRY, "mean")
+    high, _ = bin_elevation(pts, GEOMETRY, "max")
+    r, c = GEOMETRY.world_to_cell(np.array([0.1, 0.1]))
+    assert mean[r, c] == pytest.approx(2.0) and high[r, c] == pytest.approx(3.0)
+    assert count.sum() == 3  # the point outside the grid is ignored
+    assert np.isfinite(mean).sum() == 2 and np.isnan(mean[0, 0])
+    with pytest.raises(ConfigError):
+        bin_elevation(pts, GEOMETRY, "median")
+
+
+def test_slope_of_a_binned_plane_and_gap_filling() -> None:
+    xs, ys = GEOMETRY.cell_centres()
+    plane = 0.3 * xs - 0.2 * ys
+    holes = plane.copy()
+    holes[:, 8:10] = np.nan  # a two-cell gap, like the one between two LiDAR rings
+    slope = finite_difference_slope(holes, GEOMETRY.resolution_m)
+    known = np.isfinite(holes)
+    assert np.allclose(slope[known], np.arctan(np.hypot(0.3, 0.2)), atol=1e-9)
+    assert np.isnan(slope[~known]).all()
+    assert np.isfinite(fill_gaps(holes, 1)).all()
+    far = plane.copy()
+    far[:, 5:15] = np.nan
+    assert np.isnan(fill_gaps(far, 1)[:, 7:13]).all()  # beyond max_cells: still unknown
+
+
+def test_plane_fit_inclination_roughness_and_sparsity() -> None:
+    robot = RobotProfile()
+    cfg = BaselineConfig()
+    xs, ys = GEOMETRY.cell_centres()
+    ramp = np.tan(0.2) * xs
+    fit = plane_fit_traversability(ramp, GEOMETRY.resolution_m, robot, cfg)
+    inner = (slice(2, -2), slice(2, -2))
+    assert np.allclose(fit.inclination_rad[inner], 0.2, atol=1e-6)
+    assert np.allclose(fit.roughness_m[inner], 0.0, atol=1e-6)
+    assert np.allclose(fit.sparsity[inner], 0.0)
+    step = np.where(xs > 0, 0.5, 0.0)  # a 0.5 m step: rough, untraversable next to it
+    fit = plane_fit_traversability(step, GEOMETRY.resolution_m, robot, cfg)
+    assert fit.traversability[10, 10] == 1.0 and fit.traversability[10, 2] < 0.3
+    sparse = ramp.copy()
+    sparse[::2, ::2] = np.nan
+    fit = plane_fit_traversability(sparse, GEOMETRY.resolution_m, robot, cfg)
+    assert 0.2 < fit.sparsity[10, 10] < 0.5
+    base = plane_fit_traversability(ramp, GEOMETRY.resolution_m, robot, cfg).traversability
+    assert fit.traversability[10, 10] > base[10, 10]  # sparsity costs
+
+
+def test_global_plan_goes_round_a_wall_and_through_unknown_cells() -> None:
+    g = GridGeometry.centred(10.0, 10.0, 0.2)
+    xs, ys = g.cell_centres()
+    tau = np.zeros(g.shape)
+    tau[(np.abs(xs) < 0.3) & (np.abs(ys) < 3.0)] = 1.0  # a wall across the straight line
+    tau[xs > 2.0] = np.nan  # unknown beyond x = 2 m: optimistic, penalised
+    plan = plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3, 1.0)
+    assert plan is not None
+    t = np.linspace(0.0, 1.0, 50)[:, None]
+    dense = np.concatenate(
+        [a + t * (b - a) for a, b in zip(plan.path_xy[:-1], plan.path_xy[1:], strict=True)]
+    )
+    rc = g.world_to_cell(dense)
+    assert not (tau[rc[:, 0], rc[:, 1]] == 1.0).any()
+    assert np.abs(dense[:, 1]).max() > 3.0
+    tau[:, 25] = 1.0  # now closed from side to side
+    assert plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3, 1.0) is None
+
+
+def test_methods_are_registered_and_the_oracle_needs_a_terrain() -> None:
+    make_method("gp-rrt", GpnavConfig())  # imports and registers the baselines
+    assert {"gp-rrt", "grid-rrt", "putn-like", "oracle"} <= set(METHODS)
+    with pytest.raises(ConfigError):
+        make_method("oracle", GpnavConfig())
+
+
+def _gentle(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return 0.05 * np.sin(0.4 * x) * np.cos(0.3 * y)
+
+
+def _wall(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """A 0.5 m wall, 0.6 m thick and 5 m long, across the line from (-4, 0) to (4, 0)."""
+    dist = np.hypot(np.maximum(np.abs(x) - 0.3, 0.0), np.maximum(np.abs(y) - 2.5, 0.0))
+    return 0.5 * (1.0 - np.tanh(dist / 0.05 - 2.0)) / 2.0
+
+
+def _terrain(fn, name: str) -> Terrain:
+    return Terrain.from_function(fn, GridGeometry.centred(24.0, 24.0, 0.1), name)
+
+
+@pytest.mark.parametrize("method", ["grid-rrt", "putn-like", "oracle"])
+def test_each_baseline_reaches_the_goal_on_gentle_terrain(method: str) -> None:
+    from gpnav.evaluation.trial import run_trial
+
+    cfg = merge(GpnavConfig(), {"trial": {"timeout_s": 40.0}})
+    result = run_trial(_terrain(_gentle, "gentle"), (-4.0, 0.0), (4.0, 0.0), cfg, 1, method=method)
+    assert result.success, result.row["end_reason"]
+    assert result.row["path_length"] < 1.3 * 8.0  # no wandering on open ground
+
+
+@pytest.mark.parametrize("method", ["grid-rrt", "gp-rrt"])
+def test_grid_rrt_and_gp_rrt_go_round_a_wall(method: str) -> None:
+    from gpnav.evaluation.trial import run_trial
+
+    cfg = merge(GpnavConfig(), {"trial": {"timeout_s": 60.0}})
+    result = run_trial(_terrain(_wall, "wall"), (-4.0, 0.0), (4.0, 0.0), cfg, 1, method=method)
+    assert result.success, result.row["end_reason"]
+    x, y = result.trajectory["x"], result.trajectory["y"]
+    assert (_wall(x, y) < 0.05).all()  # the base never climbed onto the wall
+    assert np.abs(y).max() > 2.5  # it went round an end of it
