@@ -152,6 +152,8 @@ class TrialConfig:
     stuck_distance_m: float = 0.25
     max_failed_plans: int = 8  # consecutive plans without a path before "no_path"
     min_replan_interval_s: float = 1.0  # simulated seconds between two planning attempts
+    recovery_reverse_s: float = 2.0  # after a failed plan, back up this long before retrying
+    recovery_speed_mps: float = 0.3  # 0 disables the recovery
     sensor_max_range_m: float = 8.0  # rays are cast this far at most (the map uses 5 m); 0: lidar's
     tip_angle_rad: float = 1.2  # |roll| or |pitch| beyond this (or upside down): tipped over
     physics_hz: float = 240.0

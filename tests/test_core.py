@@ -16,7 +16,7 @@ def test_centred_grid_has_the_robot_in_the_middle():
     assert g.shape == (50, 50)
     assert g.origin_xy == pytest.approx((-4.9, -4.9))
     rc = g.world_to_cell(np.array([[0.01, 0.01], [-4.9, 4.9]]))
-    assert rc.tolist() == [[25, 25], [49, 0]] or rc.tolist() == [[24, 24], [49, 0]]
+    assert rc.tolist() == [[25, 25], [49, 0]]
     xy = g.cell_to_world(np.array([49, 0]))
     assert xy == pytest.approx([-4.9, 4.9])
     assert g.contains(np.array([[0, 0], [5.1, 0]])).tolist() == [True, False]
@@ -42,7 +42,9 @@ def test_local_map_round_trip_and_bad_files(tmp_path):
     g = GridGeometry.centred(2.0, 1.0, 0.2)
     rng = np.random.default_rng(0)
     layers = {k: rng.random(g.shape).astype(np.float32) for k in LAYERS}
-    m = LocalMap(g, layers, stamp_ns=5, frame_index=2, pose=np.arange(6.0), hyperparameters={"l": 1.0})
+    m = LocalMap(
+        g, layers, stamp_ns=5, frame_index=2, pose=np.arange(6.0), hyperparameters={"l": 1.0}
+    )
     m.save(tmp_path / "f.npz")
     back = LocalMap.load(tmp_path / "f.npz")
     assert back.geometry == g

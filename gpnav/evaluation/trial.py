@@ -13,7 +13,10 @@ The loop, at the controller's rate (20 Hz):
    ``min_replan_interval_s``. Planning = LiDAR scan at the true sensor pose (attitude and
    position from the estimate) -> the method's map and plan (``gp-rrt``: ``map_scan`` and
    ``plan_path``, the code of ``gpnav map`` and ``gpnav plan``) on the goal converted into the map
-   frame with ``world_to_map_xy``; the waypoints come back with ``map_to_world_xy``.
+   frame with ``world_to_map_xy``; the waypoints come back with ``map_to_world_xy``. A failed
+   plan keeps the old path; with none left the robot backs up for ``recovery_reverse_s`` (at
+   ``recovery_speed_mps``) before it tries again, since a robot whose own cell the map deems
+   untraversable never gets a path where it stands.
 4. The waypoint follower turns the estimate into (v, w); the physics advances one control period.
 
 Mapping and planning take no simulated time (the simulation waits for them), so the real-time
@@ -168,6 +171,7 @@ def run_trial(
     failed_in_row = 0
     plan_to_goal = False
     last_attempt = -math.inf
+    reverse_until = -math.inf
     end_reason = "timeout"
     v_cmd = w_cmd = 0.0
 
@@ -213,7 +217,8 @@ def run_trial(
                 and not plan_to_goal
                 and math.hypot(*(est[:2] - end)) <= tc.replan_distance_m
             )
-            if (follower.done or near_end) and now - last_attempt >= tc.min_replan_interval_s:
+            due = now - last_attempt >= tc.min_replan_interval_s and now >= reverse_until
+            if (follower.done or near_end) and due:
                 last_attempt = now
                 t_sense = time.perf_counter()
                 rot = world.rotation()
@@ -255,11 +260,16 @@ def run_trial(
                 else:
                     plan_waypoints.append(np.zeros((0, 3)))
                     failed_in_row += 1
+                    if follower.done:  # standing where no path starts: back up, then retry
+                        reverse_until = now + tc.recovery_reverse_s
                     if failed_in_row >= tc.max_failed_plans:
                         end_reason = "no_path"
                         break
 
-            v_cmd, w_cmd = follower.command(est[[0, 1, 5]])
+            if now < reverse_until:
+                v_cmd, w_cmd = -tc.recovery_speed_mps, 0.0
+            else:
+                v_cmd, w_cmd = follower.command(est[[0, 1, 5]])
             t_phys = time.perf_counter()
             world.command(v_cmd, w_cmd)
             world.step_for(period_s)
