@@ -33,6 +33,9 @@ class PreprocessConfig:
     voxel_size_m: float = 0.1  # 0 disables down-sampling
     outlier_neighbours: int = 0  # statistical outlier removal; 0 disables
     outlier_std_ratio: float = 2.0
+    # Fill the cells the current scan leaves empty (the blind disc around the robot, shadows) with
+    # the levelled points of the last N scans, moved by their poses (gpnav.mapping.memory); 0 off.
+    memory_scans: int = 3
 
 
 @dataclass

@@ -57,10 +57,12 @@ class GpRrtMethod:
     name = "gp-rrt"
 
     def __init__(self, cfg: GpnavConfig, context: MethodContext | None = None) -> None:
+        from gpnav.mapping.memory import PointMemory
         from gpnav.mapping.sgp import SGPElevationMap
 
         self.cfg = cfg
         self.model = SGPElevationMap(cfg.sgp)  # warm-starts from frame to frame
+        self.memory = PointMemory(cfg.preprocess.memory_scans)
 
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         from gpnav.errors import FitError, InputError
@@ -69,7 +71,7 @@ class GpRrtMethod:
 
         t0 = time.perf_counter()
         try:
-            local_map = map_scan(scan, self.cfg, self.model)
+            local_map = map_scan(scan, self.cfg, self.model, self.memory)
         except (FitError, InputError) as exc:  # too few points, or none left after cropping
             self.model.reset()
             return MethodStep(None, None, time.perf_counter() - t0, 0.0, str(exc))

@@ -26,6 +26,7 @@ from gpnav.errors import ConfigError, FitError, GpnavError, InputError
 from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.memory import PointMemory
 from gpnav.mapping.sgp import SGPElevationMap
 from gpnav.traversability.features import (
     flatness,
@@ -93,15 +94,24 @@ def map_points(
     )
 
 
-def map_scan(scan: Scan, cfg: GpnavConfig, model: SGPElevationMap | None = None) -> LocalMap:
+def map_scan(
+    scan: Scan,
+    cfg: GpnavConfig,
+    model: SGPElevationMap | None = None,
+    memory: PointMemory | None = None,
+) -> LocalMap:
     """The local map of one scan (see the module docstring); ``model`` warm-starts across frames.
 
-    Raises ``FitError`` when too few points survive preprocessing or the fit fails.
+    With ``memory`` and a known pose, cells the scan leaves empty are filled with the points of
+    the last scans (``cfg.preprocess.memory_scans``). Raises ``FitError`` when too few points
+    survive preprocessing or the fit fails.
     """
     from gpnav.ingest.preprocess import preprocess
 
     t0 = time.perf_counter()
     points = preprocess(scan, cfg.preprocess, cfg.grid)
+    if memory is not None and scan.pose is not None:
+        points = memory.merge(points, scan.pose, grid_geometry(cfg))
     t1 = time.perf_counter()
     local_map = map_points(
         points, cfg, model, stamp_ns=scan.stamp_ns, frame_index=scan.index, pose=scan.pose
@@ -198,14 +208,22 @@ def map_input(
     done = len(result.skipped)
     if progress is not None:
         progress(done, len(selection))
+    memory = PointMemory(cfg.preprocess.memory_scans) if cfg.preprocess.memory_scans else None
     if todo:
-        wanted = range(todo[0], todo[-1] + 1)
+        # Frames already mapped are replayed (warm start, memory) so that a resumed run maps
+        # exactly as an uninterrupted one; with a memory that starts a few frames earlier.
+        first = max(selection.start, todo[0] - selection.step)
+        if memory is not None:
+            first = max(selection.start, first - cfg.preprocess.memory_scans * selection.step)
+        wanted = range(first, todo[-1] + 1)
         todo_set = set(todo)
         for scan in source.scans(wanted):
             if scan.index not in todo_set:
+                if scan.index in selection:
+                    _replay(scan, out_dir, cfg, model, memory)
                 continue
             try:
-                local_map = map_scan(scan, cfg, model)
+                local_map = map_scan(scan, cfg, model, memory)
             except (FitError, InputError) as exc:  # this frame only: too few points, no fit
                 result.failed[scan.index] = str(exc)
                 model.reset()
@@ -237,6 +255,25 @@ def map_input(
         },
     )
     return result
+
+
+def _replay(
+    scan: Scan, out_dir: Path, cfg: GpnavConfig, model: SGPElevationMap, memory: PointMemory | None
+) -> None:
+    """Bring the model and the memory to where mapping this (already mapped) frame left them."""
+    from gpnav.ingest.preprocess import preprocess
+
+    existing = frame_path(out_dir, scan.index)
+    if existing.is_file():
+        model.warm_start(LocalMap.load(existing).hyperparameters)
+    else:  # it failed before, and a failed frame resets the warm start
+        model.reset()
+    if memory is not None and scan.pose is not None:
+        try:
+            points = preprocess(scan, cfg.preprocess, cfg.grid)
+        except InputError:
+            return
+        memory.merge(points, scan.pose, grid_geometry(cfg))
 
 
 def _describe(source: Any) -> dict[str, Any]:

@@ -11,7 +11,8 @@ approximation is Titsias' SGPR (``gpytorch.kernels.InducingPointKernel``) with m
 inputs U taken from the data by farthest-point sampling.
 Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; RQ's alpha)
 maximise GPyTorch's collapsed marginal likelihood bound with Adam; a persistent model warm-starts
-each frame from the previous one, optimiser state included, so a sequence needs few steps.
+each frame from the previous frame's values (a fresh optimiser each frame, so a frame's fit depends
+only on those values and its points), so a sequence needs few steps.
 
 Prediction uses the same SGPR posterior in closed form (plain torch, float64), which is cheaper
 than GPyTorch's prediction path and also gives the analytic gradient of the mean::
@@ -34,7 +35,7 @@ import math
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import gpytorch
 import numpy as np
@@ -245,6 +246,19 @@ class SGPElevationMap:
         self._optimizer = None
         self.hyperparameters = None
 
+    def warm_start(self, hyperparameters: Hyperparameters | dict[str, float]) -> None:
+        """Start the next fit from these values, as if the previous frame had fitted them.
+
+        A warm fit depends only on these values and the new points (the optimiser starts afresh
+        every frame), so a resumed sequence maps exactly as an uninterrupted one.
+        """
+        if isinstance(hyperparameters, dict):
+            names = {f.name for f in fields(Hyperparameters)}
+            hyperparameters = Hyperparameters(
+                **{k: v for k, v in hyperparameters.items() if k in names}
+            )
+        self.hyperparameters = hyperparameters
+
     def _default_hyperparameters(self, points: np.ndarray) -> Hyperparameters:
         """Cold-start values: the least-squares plane (or mean) and the residual variance."""
         c = self.config
@@ -289,7 +303,7 @@ class SGPElevationMap:
         y = torch.from_numpy(np.ascontiguousarray(pts[:, 2]))
         u = torch.from_numpy(np.ascontiguousarray(inducing))
 
-        warm = self._model is not None and self.hyperparameters is not None
+        warm = self.hyperparameters is not None
         start = self.hyperparameters if warm else self._default_hyperparameters(pts)
         learned, steps = self._learn(x, y, u, start, c.warm_iterations if warm else c.iterations)
         fallback = False
@@ -320,14 +334,14 @@ class SGPElevationMap:
         model = self._model
         if model is None or model.covar_module.inducing_points.shape != u.shape:
             model = SGPRModel(x, y, u, c)
-            model.set_hyperparameters(start)
             self._mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
-            self._optimizer = torch.optim.Adam(
-                [p for p in model.parameters() if p.requires_grad], lr=c.learning_rate
-            )
         else:
             model.set_train_data(x, y, strict=False)
             model.covar_module.inducing_points.data.copy_(u)
+        model.set_hyperparameters(start)
+        self._optimizer = torch.optim.Adam(
+            [p for p in model.parameters() if p.requires_grad], lr=c.learning_rate
+        )
         self._model = model
         model.train()
         best = start

@@ -17,7 +17,8 @@ from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.pipeline import frame_path, map_input
 from gpnav_cli.main import app
 
-CFG = merge(GpnavConfig(), {"sgp": {"iterations": 15}})
+# No scan memory here: frame 2 (five points) must fail on its own, not borrow from frame 1.
+CFG = merge(GpnavConfig(), {"sgp": {"iterations": 15}, "preprocess": {"memory_scans": 0}})
 
 
 @pytest.fixture

@@ -1,0 +1,58 @@
+"""A short memory of recent scans that fills what the current scan cannot see.
+
+A VLP-16 mounted 0.6-0.8 m up sees no ground within 2-3 m of the robot (its lowest beam points
+15 deg down). On its own, a single scan therefore leaves the robot standing in a disc of high
+GP uncertainty, which the uncertainty mask turns untraversable. When poses are known, the levelled
+points of the last few scans, moved into the current levelled frame, are added in the cells the
+current scan leaves empty; where the current scan has points it alone is used.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from gpnav.grid import GridGeometry
+
+
+def _yaw_rotation(yaw_rad: float) -> np.ndarray:
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class PointMemory:
+    """The levelled points of the last ``scans`` frames, kept in the fixed frame."""
+
+    def __init__(self, scans: int) -> None:
+        self._frames: deque[np.ndarray] = deque(maxlen=max(int(scans), 0))
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def clear(self) -> None:
+        self._frames.clear()
+
+    def merge(self, points: np.ndarray, pose: np.ndarray, geometry: GridGeometry) -> np.ndarray:
+        """Levelled points (n, 3) of the current scan plus remembered points in its empty cells.
+
+        ``pose`` is the sensor's (x, y, z, roll, pitch, yaw); the levelled frame is the fixed
+        frame turned by yaw about the sensor. The current points are remembered afterwards.
+        """
+        if self._frames.maxlen == 0:
+            return points
+        rotation = _yaw_rotation(float(pose[5]))
+        position = np.asarray(pose[:3], dtype=np.float64)
+        merged = points
+        if self._frames:
+            past = (np.concatenate(list(self._frames)) - position) @ rotation  # R^T (p - t)
+            past = past[geometry.contains(past[:, :2])]
+            current = points[geometry.contains(points[:, :2])]
+            seen = np.zeros(geometry.shape, dtype=bool)
+            rc = geometry.world_to_cell(current[:, :2])
+            seen[rc[:, 0], rc[:, 1]] = True
+            rc = geometry.world_to_cell(past[:, :2])
+            fill = past[~seen[rc[:, 0], rc[:, 1]]]
+            merged = np.concatenate([points, fill]) if len(fill) else points
+        self._frames.append(points @ rotation.T + position)
+        return merged

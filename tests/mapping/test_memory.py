@@ -1,0 +1,79 @@
+"""The scan memory fills the sensor's blind disc from earlier scans, and resumes exactly."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from gpnav.config import GpnavConfig, merge
+from gpnav.grid import GridGeometry
+from gpnav.ingest.sample import sample_terrain
+from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.memory import PointMemory
+from gpnav.mapping.pipeline import frame_path, grid_geometry, map_input, map_scan
+from gpnav.simulation.terrain import Terrain
+
+CFG = merge(GpnavConfig(), {"sgp": {"iterations": 15}})
+
+
+def test_merge_moves_remembered_points_into_the_current_frame() -> None:
+    g = GridGeometry.centred(10.0, 10.0, 0.2)
+    memory = PointMemory(2)
+    first = np.array([[3.0, 0.0, -0.6], [0.5, 0.5, -0.6]])
+    assert memory.merge(first, np.array([0.0, 0, 0, 0, 0, 0]), g) is first
+    # the sensor moved 3 m along x and turned 90 deg left; it sees a point 4 m ahead (world y)
+    current = np.array([[4.0, 0.0, -0.5]])
+    merged = memory.merge(current, np.array([3.0, 0, 0.1, 0, 0, np.pi / 2]), g)
+    # world (3, 0) is now at the sensor, world (0.5, 0.5) is 2.5 m behind and 0.5 m right of it
+    expected = np.array([[4.0, 0.0, -0.5], [0.0, 0.0, -0.7], [0.5, 2.5, -0.7]])
+    np.testing.assert_allclose(
+        merged[np.lexsort(merged.T[::-1])], expected[np.lexsort(expected.T[::-1])], atol=1e-12
+    )
+    # a cell the current scan covers keeps only the current points
+    again = memory.merge(np.array([[0.0, 0.0, -0.4]]), np.array([3.0, 0, 0.1, 0, 0, np.pi / 2]), g)
+    assert not np.any(np.all(np.isclose(again, [0.0, 0.0, -0.7]), axis=1))
+
+
+def test_memory_fills_the_blind_disc_around_the_robot(make_scan) -> None:
+    flat = Terrain.from_function(
+        lambda x, y: 0.3 * np.sin(0.8 * x) * np.cos(0.6 * y), GridGeometry.centred(40, 40, 0.05)
+    )
+    g = grid_geometry(CFG)
+    xs, ys = g.cell_centres()
+    disc = np.hypot(xs, ys) < 1.0  # the lowest beam reaches the ground only beyond about 2.2 m
+    memory = PointMemory(3)
+    for k, x in enumerate((-5.0, -2.5)):
+        map_scan(make_scan(flat, x, 0.0, index=k), CFG, memory=memory)
+    alone = map_scan(make_scan(flat, 0.0, 0.0, index=2), CFG)
+    filled = map_scan(make_scan(flat, 0.0, 0.0, index=2), CFG, memory=memory)
+    assert np.median(filled.sigma[disc]) < 0.5 * np.median(alone.sigma[disc])
+    truth = flat.height(xs, ys) - (flat.height(0.0, 0.0) + 0.6)
+    error = np.abs(filled["elevation"] - truth)[disc]
+    assert np.sqrt(np.mean(error**2)) < 0.03
+
+
+def test_a_resumed_sequence_equals_an_uninterrupted_one(tmp_path: Path, make_scan) -> None:
+    folder = tmp_path / "scans"
+    folder.mkdir()
+    terrain = sample_terrain()
+    for index in range(4):
+        scan = make_scan(terrain, 1.5 * index, 0.3 * index, yaw=0.1, index=index)
+        np.savez(
+            folder / f"scan_{index}.npz",
+            points=scan.points,
+            stamp_ns=np.int64(scan.stamp_ns),
+            roll=scan.roll,
+            pitch=scan.pitch,
+            yaw=scan.yaw,
+            position=scan.position,
+        )
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    map_input(folder, whole, CFG, figures=False)
+    map_input(folder, part, CFG, frames=slice(0, 2), figures=False)
+    resumed = map_input(folder, part, CFG, figures=False)
+    assert resumed.skipped == [0, 1] and resumed.written == [2, 3]
+    for index in (2, 3):
+        a = LocalMap.load(frame_path(whole, index))
+        b = LocalMap.load(frame_path(part, index))
+        np.testing.assert_allclose(a["elevation"], b["elevation"], atol=1e-4)
