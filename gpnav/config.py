@@ -157,7 +157,9 @@ class TrialConfig:
     min_replan_interval_s: float = 1.0  # simulated seconds between two planning attempts
     recovery_reverse_s: float = 2.0  # after a failed plan, back up this long before retrying
     recovery_speed_mps: float = 0.3  # 0 disables the recovery
-    sensor_max_range_m: float = 8.0  # rays are cast this far at most (the map uses 5 m); 0: lidar's
+    # rays are cast this far at most (0: the lidar's own range). The map keeps points within
+    # preprocess.max_range_m (5 m) horizontally: 6 m covers that up to 0.3 rad of tilt.
+    sensor_max_range_m: float = 6.0
     tip_angle_rad: float = 1.2  # |roll| or |pitch| beyond this (or upside down): tipped over
     physics_hz: float = 240.0
     settle_s: float = 1.0  # let the robot settle on the ground before the clock starts

@@ -52,42 +52,49 @@ class Lidar:
         origin: np.ndarray,
         rotation: np.ndarray,
         rng: np.random.Generator | None = None,
-        chunk: int = 4096,
+        chunk: int = 2048,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Points hit (N, 3) in the sensor frame and their ring numbers (N,).
 
-        ``origin`` (3,) and ``rotation`` (3 x 3, sensor-to-fixed) give the sensor pose.
+        ``origin`` (3,) and ``rotation`` (3 x 3, sensor-to-fixed) give the sensor pose. Each ray
+        is marched only over the ranges where it can meet the ground: between the heights of the
+        highest and the lowest terrain within ``max_range_m`` of the sensor.
         """
         origin = np.asarray(origin, dtype=np.float64)
         world_dirs = self.directions @ rotation.T
-        zmax = float(np.max(terrain.heights))
-        # A ray that starts above every hill and points up never comes down.
-        candidate = ~((world_dirs[:, 2] >= 0) & (origin[2] > zmax))
-        idx = np.flatnonzero(candidate)
-        hit_t = np.full(len(world_dirs), np.nan)
+        zmin, zmax = self._local_height_range(terrain, origin)
         t = self._ranges
+        t_lo, t_hi = _ray_windows(world_dirs[:, 2], origin[2], zmin, zmax, t[0], t[-1])
+        idx = np.flatnonzero(t_lo <= t_hi)
+        k_lo = np.maximum(np.searchsorted(t, t_lo[idx], side="right") - 1, 0)
+        k_hi = np.minimum(np.searchsorted(t, t_hi[idx], side="left"), len(t) - 1)
+        # Rays sorted by their window share a tight block of ranges, marched densely.
+        order = np.lexsort((k_lo, k_hi))
+        idx, k_lo, k_hi = idx[order], k_lo[order], k_hi[order]
+        hit_t = np.full(len(world_dirs), np.nan)
         for start in range(0, len(idx), chunk):
-            sel = idx[start : start + chunk]
-            d = world_dirs[sel]
-            px = origin[0] + d[:, None, 0] * t[None, :]
-            py = origin[1] + d[:, None, 1] * t[None, :]
-            pz = origin[2] + d[:, None, 2] * t[None, :]
+            sel = slice(start, start + chunk)
+            rays = idx[sel]
+            c0, c1 = int(k_lo[sel].min()), int(k_hi[sel].max()) + 1
+            tt = t[c0:c1]
+            d = world_dirs[rays]
+            px = origin[0] + d[:, None, 0] * tt[None, :]
+            py = origin[1] + d[:, None, 1] * tt[None, :]
+            pz = origin[2] + d[:, None, 2] * tt[None, :]
             below = (pz <= terrain.height(px, py)) & terrain.inside(px, py)
-            has = below.any(axis=1)
-            k = np.argmax(below, axis=1)
-            rows = np.flatnonzero(has & (k > 0))
+            k = c0 + np.argmax(below, axis=1)
+            rows = np.flatnonzero(below.any(axis=1) & (k > 0))
             if rows.size == 0:
                 continue
-            lo = t[k[rows] - 1].copy()
-            hi = t[k[rows]].copy()
+            lo, hi = t[k[rows] - 1].copy(), t[k[rows]].copy()
             dd = d[rows]
             for _ in range(12):
                 mid = 0.5 * (lo + hi)
-                p = origin + dd * mid[:, None]
-                under = p[:, 2] <= terrain.height(p[:, 0], p[:, 1])
+                q = origin + dd * mid[:, None]
+                under = q[:, 2] <= terrain.height(q[:, 0], q[:, 1])
                 hi = np.where(under, mid, hi)
                 lo = np.where(under, lo, mid)
-            hit_t[sel[rows]] = 0.5 * (lo + hi)
+            hit_t[rays[rows]] = 0.5 * (lo + hi)
         ok = np.isfinite(hit_t)
         r = hit_t[ok]
         if self.config.range_noise_m > 0:
@@ -95,3 +102,31 @@ class Lidar:
             r = r + rng.normal(0.0, self.config.range_noise_m, size=r.shape)
         points = self.directions[ok] * r[:, None]
         return points, self.ring[ok]
+
+    def _local_height_range(self, terrain: Terrain, origin: np.ndarray) -> tuple[float, float]:
+        """Lowest and highest raster heights within max range of the sensor, with a margin for
+        an analytic surface that runs between the raster's samples."""
+        g = terrain.geometry
+        reach = self.config.max_range_m
+        lo = g.world_to_cell(origin[:2] - reach)
+        hi = g.world_to_cell(origin[:2] + reach)
+        r0, c0 = np.maximum(lo, 0)
+        r1, c1 = np.minimum(hi + 1, g.shape)
+        window = terrain.heights[r0:r1, c0:c1]
+        if window.size == 0:
+            return np.inf, -np.inf
+        margin = 0.05 if terrain.height_fn is None else 0.1
+        return float(window.min()) - margin, float(window.max()) + margin
+
+
+def _ray_windows(
+    dz: np.ndarray, oz: float, zmin: float, zmax: float, t_min: float, t_max: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per ray, the range interval [t_lo, t_hi] (m) over which its height lies in [zmin, zmax]
+    (the ray z is oz + t dz); empty (t_lo > t_hi) where it never does within [t_min, t_max]."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        down = dz < 0
+        t_hi = np.where(down, (oz - zmin) / -dz, np.where(dz > 0, (zmax - oz) / dz, np.inf))
+        t_hi = np.where((dz >= 0) & (oz > zmax), -np.inf, t_hi)
+        t_lo = np.where(down & (oz > zmax), (oz - zmax) / -dz, t_min)
+    return np.maximum(t_lo, t_min), np.minimum(t_hi, t_max)
