@@ -125,8 +125,9 @@ def draw_environment_paths(
     ax.legend(loc="best", fontsize=7, framealpha=0.85)
 
 
-def draw_velocity(ax: Any, series: list[TrialSeries], title: str = "") -> None:
-    """Linear velocity over time of every trial (Fig. 4 style); failed trials dashed red."""
+def _plot_over_time(ax: Any, series: list[TrialSeries], key: str, lw: float, alpha: float) -> bool:
+    """``key`` over time of every trial, coloured by label; failed trials dashed red. Returns
+    whether anything was labelled."""
     colours = label_colours([s.label for s in series])
     seen: set[str] = set()
     for s in series:
@@ -134,19 +135,25 @@ def draw_velocity(ax: Any, series: list[TrialSeries], title: str = "") -> None:
         name = s.label if s.success else "failed"
         ax.plot(
             s.get("t"),
-            s.get("v"),
+            s.get(key),
             "-" if s.success else "--",
             color=colour,
-            lw=0.9,
-            alpha=0.75,
+            lw=lw,
+            alpha=alpha,
             label=None if name in seen else name,
         )
         seen.add(name)
+    return bool(seen)
+
+
+def draw_velocity(ax: Any, series: list[TrialSeries], title: str = "") -> None:
+    """Linear velocity over time of every trial (Fig. 4 style); failed trials dashed red."""
+    labelled = _plot_over_time(ax, series, "v", lw=0.9, alpha=0.75)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("v (m/s)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    if seen:
+    if labelled:
         ax.legend(loc="best", fontsize=7)
 
 
@@ -155,21 +162,7 @@ def draw_attitude(
 ) -> None:
     """``angle`` ("roll" or "pitch") over time of every trial, with the robot's limit +-limit_rad
     drawn as dashed lines (Fig. 5 style)."""
-    colours = label_colours([s.label for s in series])
-    seen: set[str] = set()
-    for s in series:
-        colour = colours[s.label] if s.success else FAILED_COLOUR
-        name = s.label if s.success else "failed"
-        ax.plot(
-            s.get("t"),
-            s.get(angle),
-            "-" if s.success else "--",
-            color=colour,
-            lw=0.8,
-            alpha=0.7,
-            label=None if name in seen else name,
-        )
-        seen.add(name)
+    _plot_over_time(ax, series, angle, lw=0.8, alpha=0.7)
     for sign in (1, -1):
         ax.axhline(
             sign * limit_rad,
