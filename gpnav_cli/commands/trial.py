@@ -4,11 +4,14 @@ trajectories/."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from gpnav_cli.common import cli_errors, console, parse_xy
+
+if TYPE_CHECKING:
+    from gpnav.evaluation.scenario import Scenario
 
 
 @cli_errors
@@ -52,75 +55,32 @@ def trial(
     ] = None,
 ) -> None:
     """Run N closed-loop trials; an interrupted run resumes with the trials it lacks."""
-
-    from gpnav.config import GpnavConfig, load_config, merge
     from gpnav.errors import InputError
-    from gpnav.simulation.environments import ENV_PRESETS
-    from gpnav.simulation.environments import task as get_task
+    from gpnav.evaluation.methods import METHODS
+    from gpnav.evaluation.scenario import resolve_scenario, run_folder
 
-    start_xy = parse_xy(start, "--start") if start is not None else None
-    goal_xy = parse_xy(goal, "--goal") if goal is not None else None
-    chosen = get_task(task) if task is not None else None
-    if env is None and terrain is None:
-        if chosen is None:
-            raise InputError("give --task, --env or --terrain")
-        env = chosen.env
-    if env is not None:
-        env = env.strip().upper()
-        if env not in ENV_PRESETS:
-            raise InputError(f"unknown environment {env!r} (known: {', '.join(ENV_PRESETS)})")
-        if terrain is not None:
-            raise InputError("give either --env or --terrain, not both")
-        if chosen is not None and chosen.env != env and (start_xy is None or goal_xy is None):
-            raise InputError(f"task {chosen.name} belongs to environment {chosen.env}, not {env}")
-    start_xy = start_xy or (chosen.start_xy if chosen else None)
-    goal_xy = goal_xy or (chosen.goal_xy if chosen else None)
-    if start_xy is None or goal_xy is None:
-        raise InputError("give --task, or both --start X,Y and --goal X,Y")
-    base = merge(GpnavConfig(), ENV_PRESETS[env]) if env is not None else GpnavConfig()
-    overrides = {"trial": {"localization": localization}} if localization is not None else None
-    cfg = load_config(config, overrides, base)
-    loaded = None
-    if terrain is not None:
-        from gpnav.simulation.loaders import load_terrain
-
-        loaded = load_terrain(terrain)
-    where = env if env is not None else terrain.stem
-    label = chosen.name if chosen is not None and start is None and goal is None else "custom"
-    base_dir = out or Path("reports") / f"trial-{where}-{label}"
     methods = [m.strip() for m in method.split(",") if m.strip()]
     if not methods:
         raise InputError("--method: give at least one method name")
-    for method in methods:
-        out_dir = _run_folder(base_dir, method, cfg.trial.localization)
-        _run_method(
-            method,
-            out_dir,
-            n,
-            cfg,
-            start_xy,
-            goal_xy,
-            env,
-            loaded,
-            label,
-            where,
-            seed,
-            workers,
-            record,
-        )
-
-
-def _run_folder(base: Path, method: str, localization: str) -> Path:
-    """One folder per (env, task, method, localisation): ``base`` is gp-rrt with ground truth,
-    others ``base-<method>[-<localisation>]``."""
-    suffix = ("" if method == "gp-rrt" else f"-{method}") + (
-        "" if localization == "gt" else f"-{localization}"
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise InputError(f"--method: unknown method {unknown[0]!r} (known: {', '.join(METHODS)})")
+    scenario = resolve_scenario(
+        task=task,
+        env=env,
+        terrain_path=terrain,
+        start_xy=parse_xy(start, "--start") if start is not None else None,
+        goal_xy=parse_xy(goal, "--goal") if goal is not None else None,
+        config_path=config,
+        overrides={"trial": {"localization": localization}} if localization is not None else None,
     )
-    return base.with_name(base.name + suffix) if suffix else base
+    for name in methods:
+        out_dir = run_folder(out, name, scenario.cfg) if out else scenario.default_dir(name)
+        _run_method(scenario, name, out_dir, n, seed, workers, record)
 
 
 def _run_method(
-    method, out_dir, n, cfg, start_xy, goal_xy, env, loaded, label, where, seed, workers, record
+    scenario: Scenario, method: str, out_dir: Path, n: int, seed: int, workers: int, record: bool
 ) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
@@ -128,20 +88,20 @@ def _run_method(
 
     columns = ("{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=False) as bar:
-        job = bar.add_task(f"trials {where} {label} {method}", total=n)
+        job = bar.add_task(f"trials {scenario.where} {scenario.label} {method}", total=n)
 
         def progress(done: int, total: int) -> None:
             bar.update(job, completed=done, total=total)
 
         run = run_trials(
             n,
-            cfg,
+            scenario.cfg,
             out_dir,
-            start_xy,
-            goal_xy,
-            env=env,
-            terrain=loaded,
-            task=label,
+            scenario.start_xy,
+            scenario.goal_xy,
+            env=scenario.env,
+            terrain=scenario.terrain,
+            task=scenario.label,
             seed=seed,
             workers=workers,
             record=record,

@@ -163,3 +163,25 @@ def test_cli_rejects_bad_input_with_one_line(tmp_path):
     result = CliRunner().invoke(app, ["trial", "--task", "T9", "--out", str(tmp_path / "x")])
     assert result.exit_code == 2
     assert "unknown task" in result.output
+
+
+def test_scenario_resolves_tasks_presets_and_folders(tmp_path) -> None:
+    from pathlib import Path
+
+    import pytest
+
+    from gpnav.errors import InputError
+    from gpnav.evaluation.scenario import resolve_scenario
+
+    s = resolve_scenario(task="t3")
+    assert (s.env, s.label, s.start_xy, s.goal_xy) == ("B", "T3", (-7.0, -7.0), (10.0, 18.0))
+    assert s.cfg.planner.iterations == 1000 and s.cfg.trial.replan_distance_m == 1.4
+    assert s.default_dir() == Path("reports/trial-B-T3")
+    noisy = resolve_scenario(task="T1", overrides={"trial": {"localization": "noisy"}})
+    assert noisy.default_dir("oracle") == Path("reports/trial-A-T1-oracle-noisy")
+    custom = resolve_scenario(env="A", start_xy=(1.0, 2.0), goal_xy=(3.0, 4.0))
+    assert custom.label == "custom" and custom.cfg.planner.tau_crit == 0.7
+    with pytest.raises(InputError, match="belongs to environment A"):
+        resolve_scenario(task="T1", env="B")
+    with pytest.raises(InputError, match="start"):
+        resolve_scenario(env="B")

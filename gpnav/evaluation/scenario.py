@@ -1,0 +1,92 @@
+"""What a trial run drives on: terrain, start, goal and the configuration that goes with them.
+
+Resolves the user's choice (a task, an environment, a terrain file, explicit start and goal) into
+one ``Scenario``, with the environment's presets under the user's configuration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gpnav.config import GpnavConfig, load_config, merge
+from gpnav.errors import InputError
+from gpnav.simulation.terrain import Terrain
+
+
+@dataclass
+class Scenario:
+    """``env`` is "A"/"B" (then ``terrain`` is None: workers build it) or None for a loaded
+    ``terrain``; ``label`` is the task name or "custom"; ``where`` names the terrain."""
+
+    cfg: GpnavConfig
+    start_xy: tuple[float, float]
+    goal_xy: tuple[float, float]
+    env: str | None
+    terrain: Terrain | None
+    label: str
+    where: str
+
+    def default_dir(self, method: str = "gp-rrt") -> Path:
+        """``reports/trial-<where>-<label>``, suffixed ``-<method>[-<localisation>]`` for all
+        but gp-rrt with ground truth: one folder per (env, task, method, localisation)."""
+        return run_folder(Path("reports") / f"trial-{self.where}-{self.label}", method, self.cfg)
+
+
+def run_folder(base: Path, method: str, cfg: GpnavConfig) -> Path:
+    """``base`` for gp-rrt with ground-truth localisation, else ``base-<method>[-<loc>]``."""
+    localization = cfg.trial.localization
+    suffix = ("" if method == "gp-rrt" else f"-{method}") + (
+        "" if localization == "gt" else f"-{localization}"
+    )
+    return base.with_name(base.name + suffix) if suffix else base
+
+
+def resolve_scenario(
+    task: str | None = None,
+    env: str | None = None,
+    terrain_path: str | Path | None = None,
+    start_xy: tuple[float, float] | None = None,
+    goal_xy: tuple[float, float] | None = None,
+    config_path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Scenario:
+    """The scenario a user asked for; ``InputError`` when the choice does not add up."""
+    from gpnav.simulation.environments import ENV_PRESETS
+    from gpnav.simulation.environments import task as get_task
+
+    chosen = get_task(task) if task is not None else None
+    if env is None and terrain_path is None:
+        if chosen is None:
+            raise InputError("give --task, --env or --terrain")
+        env = chosen.env
+    if env is not None:
+        env = env.strip().upper()
+        if env not in ENV_PRESETS:
+            raise InputError(f"unknown environment {env!r} (known: {', '.join(ENV_PRESETS)})")
+        if terrain_path is not None:
+            raise InputError("give either --env or --terrain, not both")
+        if chosen is not None and chosen.env != env and (start_xy is None or goal_xy is None):
+            raise InputError(f"task {chosen.name} belongs to environment {chosen.env}, not {env}")
+    explicit = start_xy is not None or goal_xy is not None
+    start_xy = start_xy or (chosen.start_xy if chosen else None)
+    goal_xy = goal_xy or (chosen.goal_xy if chosen else None)
+    if start_xy is None or goal_xy is None:
+        raise InputError("give --task, or both --start X,Y and --goal X,Y")
+    base = merge(GpnavConfig(), ENV_PRESETS[env]) if env is not None else GpnavConfig()
+    cfg = load_config(config_path, overrides, base)
+    terrain = None
+    if terrain_path is not None:
+        from gpnav.simulation.loaders import load_terrain
+
+        terrain = load_terrain(terrain_path)
+    return Scenario(
+        cfg=cfg,
+        start_xy=start_xy,
+        goal_xy=goal_xy,
+        env=env,
+        terrain=terrain,
+        label=chosen.name if chosen is not None and not explicit else "custom",
+        where=env if env is not None else Path(terrain_path).stem,
+    )
