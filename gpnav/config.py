@@ -113,6 +113,9 @@ class PlannerConfig:
     traversability_cost: float = 0.0  # weight of the mean tau along an edge, added to 3D length
     alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)
     alpha_edge: float = 0.2  # sub-goal weight of the distance to the map circle (E)
+    # Not in the paper: weight of a penalty on sub-goals near where the robot has been (0 = off).
+    alpha_visited: float = 0.0
+    visited_radius_m: float = 2.0
     seed: int = 0
     clear_start_footprint: bool = True  # the robot stands there: its own footprint counts as free
     shortcut: bool = True  # greedy shortcut of the final path over feasible straight segments

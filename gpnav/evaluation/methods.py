@@ -14,8 +14,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+
 from gpnav.config import GpnavConfig
 from gpnav.errors import ConfigError
+from gpnav.grid import world_to_map_xy
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.rrt_star import PlanResult
@@ -63,6 +66,7 @@ class GpRrtMethod:
         self.cfg = cfg
         self.model = SGPElevationMap(cfg.sgp)  # warm-starts from frame to frame
         self.memory = PointMemory(cfg.preprocess.memory_scans)
+        self.visited: list[np.ndarray] = []  # sensor positions of past scans, fixed frame
 
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         from gpnav.errors import FitError, InputError
@@ -76,8 +80,19 @@ class GpRrtMethod:
             self.model.reset()
             return MethodStep(None, None, time.perf_counter() - t0, 0.0, str(exc))
         t1 = time.perf_counter()
+        visited = None
+        if scan.pose is not None:
+            if self.visited:
+                visited = world_to_map_xy(np.asarray(self.visited), scan.pose)
+            self.visited.append(np.asarray(scan.pose[:2], dtype=float))
         plan = plan_path(
-            local_map, goal_xy_map, self.cfg.planner, self.cfg.robot, start_xy=(0.0, 0.0), seed=seed
+            local_map,
+            goal_xy_map,
+            self.cfg.planner,
+            self.cfg.robot,
+            start_xy=(0.0, 0.0),
+            seed=seed,
+            visited_xy=visited,
         )
         return MethodStep(local_map, plan, t1 - t0, time.perf_counter() - t1)
 

@@ -351,9 +351,18 @@ def select_subgoal(
     radius_m: float,
     alpha_distance: float,
     alpha_edge: float,
+    visited_xy: np.ndarray | None = None,
+    alpha_visited: float = 0.0,
+    visited_radius_m: float = 2.0,
 ) -> int:
-    """Index of g* = argmin alpha1 D + alpha2 E over the frontier nodes (F, 2), D and E min-max
-    normalised over them (see the module docstring)."""
+    """Index of g* = argmin alpha1 D + alpha2 E (+ alpha3 V) over the frontier nodes (F, 2), D and
+    E min-max normalised over them (see the module docstring).
+
+    V, off unless ``alpha_visited`` > 0 (an extension, not in the paper), is how close a node lies
+    to where the robot has already been (``visited_xy`` (K, 2), same frame):
+    exp(-d^2 / (2 visited_radius_m^2)) of the distance d to the nearest visited point. It keeps a
+    robot from shuttling between two sub-goals in front of an obstacle.
+    """
 
     def norm(v: np.ndarray) -> np.ndarray:
         span = v.max() - v.min()
@@ -361,7 +370,11 @@ def select_subgoal(
 
     dist_goal = np.hypot(*(goal_xy - frontier_xy).T)
     dist_circle = np.abs(radius_m - np.hypot(*(frontier_xy - centre_xy).T))
-    return int(np.argmin(alpha_distance * norm(dist_goal) + alpha_edge * norm(dist_circle)))
+    score = alpha_distance * norm(dist_goal) + alpha_edge * norm(dist_circle)
+    if alpha_visited > 0 and visited_xy is not None and len(visited_xy):
+        d = np.min(np.linalg.norm(frontier_xy[:, None] - visited_xy[None], axis=-1), axis=1)
+        score = score + alpha_visited * np.exp(-(d**2) / (2 * visited_radius_m**2))
+    return int(np.argmin(score))
 
 
 def _shortcut(grid: FootprintGrid, path: np.ndarray) -> np.ndarray:
@@ -402,8 +415,12 @@ def plan_path(
     robot: RobotProfile,
     start_xy: tuple[float, float] = (0.0, 0.0),
     seed: int | None = None,
+    visited_xy: np.ndarray | None = None,
 ) -> PlanResult:
     """Plan from ``start_xy`` towards ``goal_xy`` (both map frame, m) on ``local_map``.
+
+    ``visited_xy`` (K, 2, map frame): where the robot has been, for the optional visited term of
+    the sub-goal choice (``planner.alpha_visited``).
 
     Uses the layers ``traversability`` and ``elevation``. The same seed gives the same plan;
     ``seed=None`` takes ``planner.seed``. Never raises for an infeasible query: the status says
@@ -467,6 +484,9 @@ def plan_path(
                 g.width * g.resolution_m / 2,
                 planner.alpha_distance,
                 planner.alpha_edge,
+                visited_xy,
+                planner.alpha_visited,
+                planner.visited_radius_m,
             )
         ]
         status, path, subgoal = STATUS_SUBGOAL, tree.path_to(int(best)), nodes[best].copy()
