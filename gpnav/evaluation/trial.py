@@ -4,7 +4,8 @@ The loop, at the controller's rate (20 Hz):
 
 1. Read the true base pose; the localisation turns it into the robot's estimate.
 2. End the trial on: the goal within ``goal_tolerance_m`` (true position; "goal"), the robot's own
-   estimate at the goal while it truly is not ("localization"), |roll| or |pitch| beyond
+   estimate at the goal (within the controller's waypoint tolerance, where it would stop) while
+   it truly is not ("localization"), |roll| or |pitch| beyond
    ``tip_angle_rad`` or upside down ("tipped"), less than ``stuck_distance_m`` moved in
    ``stuck_window_s`` ("stuck"), ``max_failed_plans`` plans in a row without a path ("no_path"),
    or ``timeout_s`` ("timeout").
@@ -195,7 +196,9 @@ def run_trial(
             if math.hypot(*(true_pose[:2] - goal)) <= tc.goal_tolerance_m:
                 end_reason = "goal"
                 break
-            if math.hypot(*(est[:2] - goal)) <= tc.goal_tolerance_m:
+            # The robot stops where it believes the goal is (its controller's waypoint
+            # tolerance); had it truly come within the goal tolerance, that was a success above.
+            if math.hypot(*(est[:2] - goal)) <= cfg.controller.waypoint_tolerance_m:
                 end_reason = "localization"
                 break
             if max(abs(true_pose[3]), abs(true_pose[4])) > tc.tip_angle_rad or not world.upright():
