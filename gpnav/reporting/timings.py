@@ -1,6 +1,6 @@
 """Stage times gathered from run folders, for the stage-time distribution figure.
 
-Per call (ms): a map run's frame files (each ``frame_NNNNNN.npz`` records the seconds of its
+Trial samples are grouped by method. Per call (ms): a map run's frame files (each ``frame_NNNNNN.npz`` records the seconds of its
 stages under ``timings``), or, where frames carry none, the median and p95 in its ``summary.json``
 (``stage_times_s``), which then stand in as two points and the report says so; and a trial run's
 ``<stage>_time_median_s`` columns (the median call of that trial, one value a trial).
@@ -86,6 +86,7 @@ def stage_times(runs: RunSet) -> StageTimes:
             per_call.setdefault(f"map run: {stage}", []).extend(values)
     for run in runs.trials:
         for row in run.rows:
+            method = run.method_of(row)
             for col, value in row.items():
                 kind = _trial_column(col)
                 if kind is None or isinstance(value, bool) or not isinstance(value, int | float):
@@ -93,9 +94,10 @@ def stage_times(runs: RunSet) -> StageTimes:
                 if not math.isfinite(value):
                     continue
                 if kind[0] == "call":
-                    per_call.setdefault(f"trial: {kind[1]} (median)", []).append(1000.0 * value)
+                    key = f"{method}: {kind[1]} (median)"
+                    per_call.setdefault(key, []).append(1000.0 * value)
                 else:
-                    per_trial.setdefault(kind[1], []).append(float(value))
+                    per_trial.setdefault(f"{method}: {kind[1]}", []).append(float(value))
     out.per_call_ms = {k: np.asarray(v) for k, v in per_call.items()}
     out.per_trial_s = {k: np.asarray(v) for k, v in per_trial.items()}
     return out
