@@ -17,17 +17,24 @@ from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.rrt_star import PlanResult
 
 
-def map_points_to_frame(points: np.ndarray, local_map: LocalMap, frame: str) -> np.ndarray:
-    """(N, 3) map-frame points in ``frame``: "map" as is, "world" turned by the map's pose and
-    raised by its z."""
-    points = np.asarray(points, dtype=float).reshape(-1, 3)
+def _world_pose(local_map: LocalMap, frame: str) -> np.ndarray | None:
+    """The map's pose when ``frame`` is "world", None for "map"; InputError otherwise."""
     if frame == "map":
-        return points
+        return None
     if frame != "world":
         raise InputError(f"frame must be 'world' or 'map', got {frame!r}")
     if local_map.pose is None:
         raise InputError("the map carries no pose, so the world frame is unknown; use frame 'map'")
-    pose = np.asarray(local_map.pose, dtype=float)
+    return np.asarray(local_map.pose, dtype=float)
+
+
+def map_points_to_frame(points: np.ndarray, local_map: LocalMap, frame: str) -> np.ndarray:
+    """(N, 3) map-frame points in ``frame``: "map" as is, "world" turned by the map's pose and
+    raised by its z."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    pose = _world_pose(local_map, frame)
+    if pose is None:
+        return points
     xy = map_to_world_xy(points[:, :2], pose)
     return np.column_stack([xy, points[:, 2] + pose[2]])
 
@@ -35,13 +42,8 @@ def map_points_to_frame(points: np.ndarray, local_map: LocalMap, frame: str) -> 
 def goal_to_map(goal_xy: tuple[float, float], local_map: LocalMap, frame: str) -> np.ndarray:
     """The goal (x, y) given in ``frame`` as map-frame (x, y)."""
     goal = np.asarray(goal_xy, dtype=float)
-    if frame == "map":
-        return goal
-    if frame != "world":
-        raise InputError(f"frame must be 'world' or 'map', got {frame!r}")
-    if local_map.pose is None:
-        raise InputError("the map carries no pose, so the world frame is unknown; use frame 'map'")
-    return world_to_map_xy(goal, np.asarray(local_map.pose, dtype=float))
+    pose = _world_pose(local_map, frame)
+    return goal if pose is None else world_to_map_xy(goal, pose)
 
 
 def _finite_or_none(value: float) -> float | None:
