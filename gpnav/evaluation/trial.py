@@ -6,7 +6,8 @@ The loop, at the controller's rate (20 Hz):
 2. End the trial on: the goal within ``goal_tolerance_m`` (true position; "goal"), the robot's own
    estimate at the goal (within the controller's waypoint tolerance, where it would stop) while
    it truly is not ("localization"), |roll| or |pitch| beyond
-   ``tip_angle_rad`` or upside down ("tipped"), less than ``stuck_distance_m`` moved in
+   ``tip_angle_rad`` or upside down ("tipped"), the base within half a robot width of the
+   terrain's border ("off_terrain"), less than ``stuck_distance_m`` moved in
    ``stuck_window_s`` ("stuck"), ``max_failed_plans`` plans in a row without a path ("no_path"),
    or ``timeout_s`` ("timeout").
 3. Plan when there is no path, when it is used up, or when the robot is within
@@ -58,7 +59,7 @@ WALL_CLOCK_KEYS = (
     "wall_time_s",
     "real_time_factor",
 )
-END_REASONS = ("goal", "localization", "tipped", "stuck", "no_path", "timeout")
+END_REASONS = ("goal", "localization", "off_terrain", "tipped", "stuck", "no_path", "timeout")
 TRAJECTORY_KEYS = (
     "t",
     "x",
@@ -179,6 +180,10 @@ def run_trial(
     t_phys = time.perf_counter()
     world = HuskyWorld(terrain, (float(start[0]), float(start[1])), yaw0, tc)
     stage["physics"] += time.perf_counter() - t_phys
+    # Wheels leave the heightfield once the base comes within half a width of its border.
+    half = cfg.robot.width_m / 2
+    xmin, xmax, ymin, ymax = terrain.bounds_xy
+    inner = (xmin + half, xmax - half, ymin + half, ymax - half)
     try:
         while True:
             now = world.time_s
@@ -200,6 +205,9 @@ def run_trial(
             # tolerance); had it truly come within the goal tolerance, that was a success above.
             if math.hypot(*(est[:2] - goal)) <= cfg.controller.waypoint_tolerance_m:
                 end_reason = "localization"
+                break
+            if not (inner[0] <= true_pose[0] <= inner[1] and inner[2] <= true_pose[1] <= inner[3]):
+                end_reason = "off_terrain"
                 break
             if max(abs(true_pose[3]), abs(true_pose[4])) > tc.tip_angle_rad or not world.upright():
                 end_reason = "tipped"

@@ -1,9 +1,10 @@
 """Stage times gathered from run folders, for the stage-time distribution figure.
 
-Trial samples are grouped by method. Per call (ms): a map run's frame files (each ``frame_NNNNNN.npz`` records the seconds of its
-stages under ``timings``), or, where frames carry none, the median and p95 in its ``summary.json``
-(``stage_times_s``), which then stand in as two points and the report says so; and a trial run's
-``<stage>_time_median_s`` columns (the median call of that trial, one value a trial).
+Trial samples are grouped by method. Per call (ms): a map run's frame files (each
+``frame_NNNNNN.npz`` records the seconds of its stages under ``timings``), or, where frames carry
+none, the median and p95 in its ``summary.json`` (``stage_times_s``), which then stand in as two
+points and the report says so; and a trial run's ``<stage>_time_median_s`` columns (the median
+call of that trial, one value a trial).
 Per trial (s): a trial run's totals, ``<stage>_time_total_s`` and ``<stage>_time_s`` columns (e.g.
 physics, sensing; not the trial's own ``time_s`` nor its ``wall_time_s``).
 """
