@@ -196,10 +196,12 @@ def run_trials(
     record: bool = False,
     method: str = "gp-rrt",
     progress: Callable[[int, int], None] | None = None,
+    terrain_path: str | Path | None = None,
 ) -> RunSummary:
     """Run trials 0..n-1 (seed + i) of one task on ``env`` (a name) or ``terrain``.
 
     Trials already in ``out_dir`` are kept. ``progress(done, n)`` is called as trials finish.
+    ``terrain_path``, the file ``terrain`` was loaded from, is recorded for the report.
     """
     from gpnav.evaluation.methods import METHODS
 
@@ -216,6 +218,7 @@ def run_trials(
     header = {
         "gpnav_version": __version__,
         "env": env if env is not None else terrain.name,
+        "terrain": None if terrain_path is None else str(Path(terrain_path).resolve()),
         "task": task,
         "start": list(spec.start_xy),
         "goal": list(spec.goal_xy),

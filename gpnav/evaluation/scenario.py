@@ -27,6 +27,7 @@ class Scenario:
     terrain: Terrain | None
     label: str
     where: str
+    terrain_path: Path | None = None
 
     def default_dir(self, method: str = "gp-rrt") -> Path:
         """``reports/trial-<where>-<label>``, suffixed ``-<method>[-<localisation>]`` for all
@@ -89,4 +90,5 @@ def resolve_scenario(
         terrain=terrain,
         label=chosen.name if chosen is not None and not explicit else "custom",
         where=env if env is not None else Path(terrain_path).stem,
+        terrain_path=None if terrain_path is None else Path(terrain_path),
     )

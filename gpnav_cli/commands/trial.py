@@ -107,6 +107,7 @@ def _run_method(
             record=record,
             method=method,
             progress=progress,
+            terrain_path=scenario.terrain_path,
         )
     s = run.summary
     m = s.get("metrics_success") or {}
