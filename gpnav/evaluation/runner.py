@@ -197,11 +197,13 @@ def run_trials(
     method: str = "gp-rrt",
     progress: Callable[[int, int], None] | None = None,
     terrain_path: str | Path | None = None,
+    terrain_apron_m: float = 0.0,
 ) -> RunSummary:
     """Run trials 0..n-1 (seed + i) of one task on ``env`` (a name) or ``terrain``.
 
     Trials already in ``out_dir`` are kept. ``progress(done, n)`` is called as trials finish.
-    ``terrain_path``, the file ``terrain`` was loaded from, is recorded for the report.
+    ``terrain_path``, the file ``terrain`` was loaded from (with ``terrain_apron_m``), is
+    recorded for the report.
     """
     from gpnav.evaluation.methods import METHODS
 
@@ -219,6 +221,7 @@ def run_trials(
         "gpnav_version": __version__,
         "env": env if env is not None else terrain.name,
         "terrain": None if terrain_path is None else str(Path(terrain_path).resolve()),
+        "terrain_apron_m": terrain_apron_m,
         "task": task,
         "start": list(spec.start_xy),
         "goal": list(spec.goal_xy),

@@ -28,6 +28,7 @@ class Scenario:
     label: str
     where: str
     terrain_path: Path | None = None
+    apron_m: float = 0.0
 
     def default_dir(self, method: str = "gp-rrt") -> Path:
         """``reports/trial-<where>-<label>``, suffixed ``-<method>[-<localisation>]`` for all
@@ -52,8 +53,11 @@ def resolve_scenario(
     goal_xy: tuple[float, float] | None = None,
     config_path: str | Path | None = None,
     overrides: dict[str, Any] | None = None,
+    apron_m: float = 0.0,
 ) -> Scenario:
-    """The scenario a user asked for; ``InputError`` when the choice does not add up."""
+    """The scenario a user asked for; ``InputError`` when the choice does not add up.
+
+    ``apron_m`` extends a loaded terrain with its border heights (see ``load_terrain``)."""
     from gpnav.simulation.environments import ENV_PRESETS
     from gpnav.simulation.environments import task as get_task
 
@@ -81,7 +85,7 @@ def resolve_scenario(
     if terrain_path is not None:
         from gpnav.simulation.loaders import load_terrain
 
-        terrain = load_terrain(terrain_path)
+        terrain = load_terrain(terrain_path, apron_m=apron_m)
     return Scenario(
         cfg=cfg,
         start_xy=start_xy,
@@ -91,4 +95,5 @@ def resolve_scenario(
         label=chosen.name if chosen is not None and not explicit else "custom",
         where=env if env is not None else Path(terrain_path).stem,
         terrain_path=None if terrain_path is None else Path(terrain_path),
+        apron_m=apron_m if terrain_path is not None else 0.0,
     )

@@ -136,10 +136,12 @@ def _trial_terrain(run: TrialRun, cache: dict[str, Terrain | None]) -> Terrain |
     spec = run.summary.get("terrain") or run.summary.get("terrain_path") or run.summary.get("env")
     if not spec:
         return None
-    key = str(spec)
+    apron = float(run.summary.get("terrain_apron_m") or 0.0)
+    key = f"{spec}|{apron}"
     if key not in cache:
         try:
-            cache[key] = resolve_terrain(key)
+            terrain = resolve_terrain(str(spec))
+            cache[key] = terrain.with_apron(apron) if terrain is not None else None
         except InputError:
             cache[key] = None
     return cache[key]

@@ -41,13 +41,22 @@ def load_terrain(
     resolution_m: float = 0.1,
     cell_size_m: float | None = None,
     height_scale: float | None = None,
+    apron_m: float = 0.0,
 ) -> Terrain:
     """Load the DEM or mesh at ``path`` as a heightfield terrain (module docstring for formats).
 
     ``resolution_m`` is the raster cell size of meshes; ``cell_size_m`` that of .npy and .png
-    DEMs; ``height_scale`` the metres per count of a .png.
+    DEMs; ``height_scale`` the metres per count of a .png; ``apron_m`` extends the terrain on
+    every side with its border heights (``Terrain.with_apron``).
     """
-    path = Path(path)
+    if apron_m < 0:
+        raise InputError(f"apron must not be negative, got {apron_m}", path)
+    return _load(Path(path), resolution_m, cell_size_m, height_scale).with_apron(apron_m)
+
+
+def _load(
+    path: Path, resolution_m: float, cell_size_m: float | None, height_scale: float | None
+) -> Terrain:
     if not path.exists():
         raise InputError("no such file or folder", path)
     if resolution_m <= 0:

@@ -37,6 +37,17 @@ class Terrain:
         x0, y0 = g.origin_xy
         return (x0, x0 + (g.width - 1) * g.resolution_m, y0, y0 + (g.height - 1) * g.resolution_m)
 
+    def with_apron(self, apron_m: float) -> Terrain:
+        """A raster copy of this terrain extended by ``apron_m`` on every side with its border
+        heights, as a simulator's ground plane around a model would be (no analytic function)."""
+        if apron_m <= 0:
+            return self
+        g = self.geometry
+        pad = int(np.ceil(apron_m / g.resolution_m))
+        heights = np.pad(self.heights, pad, mode="edge")
+        origin = (g.origin_xy[0] - pad * g.resolution_m, g.origin_xy[1] - pad * g.resolution_m)
+        return Terrain(heights, GridGeometry(heights.shape, origin, g.resolution_m), self.name)
+
     def inside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         xmin, xmax, ymin, ymax = self.bounds_xy
         return (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)

@@ -47,6 +47,14 @@ def trial(
         Path | None,
         typer.Option("--terrain", help="A DEM (.npz/.npy/.png) or mesh (.dae/.obj/.stl/folder)."),
     ] = None,
+    apron: Annotated[
+        float,
+        typer.Option(
+            "--apron",
+            min=0.0,
+            help="Extend a --terrain by this many m on every side with its border heights.",
+        ),
+    ] = 0.0,
     start: Annotated[str | None, typer.Option("--start", help="Start X,Y in m.")] = None,
     goal: Annotated[str | None, typer.Option("--goal", help="Goal X,Y in m.")] = None,
     localization: Annotated[
@@ -73,6 +81,7 @@ def trial(
         goal_xy=parse_xy(goal, "--goal") if goal is not None else None,
         config_path=config,
         overrides={"trial": {"localization": localization}} if localization is not None else None,
+        apron_m=apron,
     )
     for name in methods:
         out_dir = run_folder(out, name, scenario.cfg) if out else scenario.default_dir(name)
@@ -108,6 +117,7 @@ def _run_method(
             method=method,
             progress=progress,
             terrain_path=scenario.terrain_path,
+            terrain_apron_m=scenario.apron_m,
         )
     s = run.summary
     m = s.get("metrics_success") or {}

@@ -203,3 +203,16 @@ def test_real_environment_a_loads_with_the_mesh_heights(env_a_dir: Path) -> None
     x, y, z = v[:, 0] * 0.0254, v[:, 1] * 0.0254, v[:, 2] * 0.0254 * 0.5
     assert len(np.unique(np.round(v[:, :2] / 7.874016).astype(int), axis=0)) == 101 * 101
     assert t.height(x, y) == pytest.approx(z, abs=1e-3)
+
+
+def test_an_apron_extends_a_terrain_with_its_border_heights(tmp_path) -> None:
+    heights = np.arange(12.0).reshape(3, 4)
+    np.savez(tmp_path / "dem.npz", heights=heights, cell_size=0.5)
+    plain = load_terrain(tmp_path / "dem.npz")
+    wide = load_terrain(tmp_path / "dem.npz", apron_m=1.0)
+    assert wide.heights.shape == (7, 8)
+    xmin, xmax, ymin, ymax = plain.bounds_xy
+    assert wide.bounds_xy == pytest.approx((xmin - 1.0, xmax + 1.0, ymin - 1.0, ymax + 1.0))
+    np.testing.assert_array_equal(wide.heights[2:5, 2:6], heights)
+    assert wide.height(xmin - 0.8, ymin - 0.8) == pytest.approx(heights[0, 0])
+    assert wide.height(xmax + 0.8, ymax) == pytest.approx(heights[-1, -1])
