@@ -290,10 +290,6 @@ class BagSource(ScanSource):
                     raise InputError(
                         f"cannot read frame {index} of {self.cloud_topic} ({_why(exc)})", self.path
                     ) from None
-                if len(points) == 0:
-                    raise InputError(
-                        f"frame {index} of {self.cloud_topic} has no finite point", self.path
-                    )
                 yield self._scan(points, _stamp_ns(msg, timestamp), msg, index)
 
     def _scan(self, points: np.ndarray, stamp_ns: int, msg: Any, index: int) -> Scan:

@@ -38,10 +38,7 @@ def _finite(points: np.ndarray, path: Path) -> np.ndarray:
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise InputError(f"points must be (N, 3), got shape {points.shape}", path)
-    points = points[np.isfinite(points).all(axis=1)]
-    if len(points) == 0:
-        raise InputError("the cloud has no finite point", path)
-    return points
+    return points[np.isfinite(points).all(axis=1)]
 
 
 def _scalar(data: np.lib.npyio.NpzFile, key: str) -> float | None:

@@ -167,6 +167,10 @@ def point_statistics(source: ScanSource, max_frames: int = 50) -> dict[str, Any]
     frames = range(max_frames) if max_frames > 0 else None
     counts, lo, hi, ranges = [], [], [], []
     for scan in source.scans(frames):
+        if len(scan.points) == 0:
+            topic = getattr(source, "cloud_topic", None)
+            where = f"frame {scan.index}" + (f" of {topic}" if topic else "")
+            raise InputError(f"{where} has no finite point", source.path)
         counts.append(len(scan.points))
         lo.append(scan.points.min(axis=0))
         hi.append(scan.points.max(axis=0))

@@ -180,7 +180,9 @@ def map_input(
 
     Writes ``frames/frame_NNNNNN.npz`` (and ``.png`` panels with ``figures``) and
     ``summary.json``. Frames already written are skipped unless ``force``. A frame that cannot
-    be fitted is recorded in the summary and the run goes on. ``progress(done, total)`` is
+    be mapped (no finite point, too few to fit) is recorded in the summary and the run goes on;
+    ``InputError`` when no frame at all could be mapped, or when the input breaks mid-way
+    (after the summary of what was done is written). ``progress(done, total)`` is
     called after each frame.
     """
     from gpnav.ingest.sources import open_source
@@ -209,6 +211,7 @@ def map_input(
     if progress is not None:
         progress(done, len(selection))
     memory = PointMemory(cfg.preprocess.memory_scans) if cfg.preprocess.memory_scans else None
+    read_error: InputError | None = None
     if todo:
         # Frames already mapped are replayed (warm start, memory) so that a resumed run maps
         # exactly as an uninterrupted one; with a memory that starts a few frames earlier.
@@ -217,25 +220,28 @@ def map_input(
             first = max(selection.start, first - cfg.preprocess.memory_scans * selection.step)
         wanted = range(first, todo[-1] + 1)
         todo_set = set(todo)
-        for scan in source.scans(wanted):
-            if scan.index not in todo_set:
-                if scan.index in selection:
-                    _replay(scan, out_dir, cfg, model, memory)
-                continue
-            try:
-                local_map = map_scan(scan, cfg, model, memory)
-            except (FitError, InputError) as exc:  # this frame only: too few points, no fit
-                result.failed[scan.index] = str(exc)
-                model.reset()
-            else:
-                local_map.save(frame_path(out_dir, scan.index))
-                if figures:
-                    _write_panel(local_map, frame_path(out_dir, scan.index, ".png"))
-                per_frame.append(local_map.timings_s)
-                result.written.append(scan.index)
-            done += 1
-            if progress is not None:
-                progress(done, len(selection))
+        try:
+            for scan in source.scans(wanted):
+                if scan.index not in todo_set:
+                    if scan.index in selection:
+                        _replay(scan, out_dir, cfg, model, memory)
+                    continue
+                try:
+                    local_map = map_scan(scan, cfg, model, memory)
+                except (FitError, InputError) as exc:  # this frame only: no points, no fit
+                    result.failed[scan.index] = str(exc)
+                    model.reset()
+                else:
+                    local_map.save(frame_path(out_dir, scan.index))
+                    if figures:
+                        _write_panel(local_map, frame_path(out_dir, scan.index, ".png"))
+                    per_frame.append(local_map.timings_s)
+                    result.written.append(scan.index)
+                done += 1
+                if progress is not None:
+                    progress(done, len(selection))
+        except InputError as exc:  # the input itself broke (a corrupt message): keep what is done
+            read_error = exc
     result.timings_s = _stage_stats(per_frame)
     write_json(
         result.summary_path,
@@ -252,8 +258,14 @@ def map_input(
             "frames_failed": {str(k): v for k, v in result.failed.items()},
             "stage_times_s": result.timings_s,
             "config": to_dict(cfg),
+            "error": None if read_error is None else str(read_error),
         },
     )
+    if read_error is not None:
+        raise read_error
+    if result.failed and not result.written and not result.skipped:
+        first = min(result.failed)
+        raise InputError(f"no frame could be mapped (frame {first}: {result.failed[first]})", path)
     return result
 
 

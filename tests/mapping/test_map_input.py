@@ -99,3 +99,25 @@ def test_map_command(sequence: Path, tmp_path: Path) -> None:
     assert len(bad.output.strip().splitlines()) == 1
     bad = runner.invoke(app, ["map", str(sequence), "--frames", "a:b"])
     assert bad.exit_code == 2
+
+
+def test_a_frame_without_finite_points_is_recorded_and_the_run_goes_on(
+    tmp_path: Path, make_scan
+) -> None:
+    from gpnav.ingest.scan import Scan
+    from gpnav.ingest.writers import write_bag
+
+    terrain = sample_terrain()
+    good = [make_scan(terrain, 0.5 * k, 0.0, index=k) for k in range(3)]
+    empty = Scan(np.full((10, 3), np.nan), good[1].stamp_ns, roll=0.0, pitch=0.0, yaw=0.0)
+    bag = write_bag(tmp_path / "gap_mcap", [good[0], empty, good[2]], kind="mcap")
+    result = map_input(bag, tmp_path / "out", CFG, figures=False)
+    assert result.written == [0, 2] and list(result.failed) == [1]
+    assert "finite" in result.failed[1]
+
+    np.savez(tmp_path / "nan.npz", points=np.full((5, 3), np.nan))
+    cli = CliRunner().invoke(app, ["map", str(tmp_path / "nan.npz"), "--out", str(tmp_path / "o")])
+    assert cli.exit_code == 2
+    lines = cli.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no frame could be mapped" in lines[0] and "nan.npz" in lines[0]
+    assert (tmp_path / "o" / "summary.json").is_file()
