@@ -26,3 +26,11 @@ class ConfigError(GpnavError):
 
 class FitError(GpnavError):
     """A frame whose elevation model cannot be fitted (too few points, numerical failure)."""
+
+
+class OutputError(GpnavError):
+    """An output that cannot be written (a folder that is a file, no permission, a full disk)."""
+
+    def __init__(self, message: str, path: str | Path) -> None:
+        self.path = Path(path)
+        super().__init__(f"{path}: {message}")

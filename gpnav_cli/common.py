@@ -27,6 +27,10 @@ def cli_errors(fn: F) -> F:
         except GpnavError as exc:
             err_console.print(f"gpnav: error: {exc}", markup=False)
             raise typer.Exit(2) from None
+        except OSError as exc:  # a file gpnav could not read or write, outside its own checks
+            where = f"{exc.filename}: " if exc.filename else ""
+            err_console.print(f"gpnav: error: {where}{exc.strerror or exc}", markup=False)
+            raise typer.Exit(2) from None
         except KeyboardInterrupt:
             err_console.print("gpnav: interrupted; finished outputs are kept", markup=False)
             raise typer.Exit(130) from None

@@ -55,3 +55,13 @@ def test_local_map_round_trip_and_bad_files(tmp_path):
     np.savez(tmp_path / "other.npz", a=np.zeros(3))
     with pytest.raises(InputError, match="not a gpnav map"):
         LocalMap.load(tmp_path / "other.npz")
+
+
+def test_an_output_that_cannot_be_written_is_an_output_error(tmp_path):
+    from gpnav.atomic import write_json
+    from gpnav.errors import OutputError
+
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(OutputError, match="afile/sub/s.json: cannot write here"):
+        write_json(tmp_path / "afile" / "sub" / "s.json", {"a": 1})
+    assert (tmp_path / "afile").read_text() == "x"
