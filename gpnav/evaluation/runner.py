@@ -175,7 +175,7 @@ def _check_resumable(out_dir: Path, header: dict[str, Any]) -> None:
         old = json.loads(previous.read_text())
     except (OSError, ValueError):
         return
-    for key in ("config", "env", "start", "goal", "method", "seed"):
+    for key in ("config", "env", "terrain", "terrain_apron_m", "start", "goal", "method", "seed"):
         if key in old and old[key] != header[key]:
             raise ConfigError(
                 f"{out_dir}: holds trials of a different run ({key} differs); use another --out"

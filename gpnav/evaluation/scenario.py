@@ -93,7 +93,9 @@ def resolve_scenario(
         env=env,
         terrain=terrain,
         label=chosen.name if chosen is not None and not explicit else "custom",
-        where=env if env is not None else Path(terrain_path).stem,
+        where=env
+        if env is not None
+        else Path(terrain_path).stem + (f"-apron{apron_m:g}" if apron_m > 0 else ""),
         terrain_path=None if terrain_path is None else Path(terrain_path),
         apron_m=apron_m if terrain_path is not None else 0.0,
     )

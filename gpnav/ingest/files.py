@@ -78,22 +78,29 @@ def read_npz(path: Path) -> FileScan:
         raise InputError(f"cannot read NPZ: {exc}", path) from None
 
 
-def _pcd_viewpoint(path: Path) -> np.ndarray | None:
-    """The 7 numbers of the PCD header's VIEWPOINT line, or None."""
+def _pcd_header(path: Path) -> tuple[np.ndarray | None, int | None, str, int]:
+    """From a PCD header: the 7 numbers of VIEWPOINT (or None), POINTS (or None), the DATA kind
+    and, for ``ascii``, the number of non-empty data lines (else -1)."""
+    viewpoint, points, kind = None, None, ""
     with open(path, "rb") as f:
         for _ in range(32):
             line = f.readline()
             if not line:
                 break
             words = line.decode("ascii", "replace").split()
-            if words and words[0].upper() == "VIEWPOINT" and len(words) == 8:
+            key = words[0].upper() if words else ""
+            if key == "VIEWPOINT" and len(words) == 8:
                 try:
-                    return np.array([float(w) for w in words[1:]])
+                    viewpoint = np.array([float(w) for w in words[1:]])
                 except ValueError:
-                    return None
-            if words and words[0].upper() == "DATA":
+                    viewpoint = None
+            elif key == "POINTS" and len(words) == 2 and words[1].isdigit():
+                points = int(words[1])
+            elif key == "DATA":
+                kind = words[1].lower() if len(words) > 1 else ""
                 break
-    return None
+        lines = sum(1 for line in f if line.strip()) if kind == "ascii" else -1
+    return viewpoint, points, kind, lines
 
 
 def read_pcd(path: Path) -> FileScan:
@@ -105,8 +112,10 @@ def read_pcd(path: Path) -> FileScan:
     cloud = o3d.t.io.read_point_cloud(str(path))
     if cloud.is_empty() or "positions" not in cloud.point:
         raise InputError("cannot read PCD (not a PCD file, truncated, or no points)", path)
+    viewpoint, declared, kind, lines = _pcd_header(path)
+    if kind == "ascii" and declared is not None and lines < declared:
+        raise InputError(f"truncated PCD: {lines} of {declared} points", path)
     scan = FileScan(points=_finite(cloud.point.positions.numpy(), path))
-    viewpoint = _pcd_viewpoint(path)
     if viewpoint is not None and not np.allclose(viewpoint, [0, 0, 0, 1, 0, 0, 0]):
         qw, qx, qy, qz = viewpoint[3:]
         roll, pitch, yaw = Rotation.from_quat([qx, qy, qz, qw]).as_euler("ZYX")[::-1]

@@ -185,3 +185,18 @@ def test_scenario_resolves_tasks_presets_and_folders(tmp_path) -> None:
         resolve_scenario(task="T1", env="B")
     with pytest.raises(InputError, match="start"):
         resolve_scenario(env="B")
+
+
+def test_a_folder_of_trials_on_another_terrain_is_not_resumed(tmp_path) -> None:
+    import json
+
+    import pytest
+
+    from gpnav.errors import ConfigError
+    from gpnav.evaluation.runner import _check_resumable
+
+    header = {"env": "dem", "terrain": "/data/dem.npz", "terrain_apron_m": 0.0, "seed": 0}
+    (tmp_path / "summary.json").write_text(json.dumps(header))
+    _check_resumable(tmp_path, header)
+    with pytest.raises(ConfigError, match="terrain_apron_m differs"):
+        _check_resumable(tmp_path, {**header, "terrain_apron_m": 6.0})

@@ -116,6 +116,16 @@ def test_pcd_reads_back_points_and_viewpoint_pose(tmp_path, encoding):
         assert (r.roll, r.pitch, r.yaw) == pytest.approx((w.roll, w.pitch, w.yaw), abs=1e-9)
 
 
+def test_a_truncated_ascii_pcd_is_an_input_error(tmp_path):
+    from gpnav.errors import InputError
+
+    write_pcd(tmp_path / "full.pcd", _scans(1)[0], "ascii")
+    lines = (tmp_path / "full.pcd").read_text().splitlines()
+    (tmp_path / "cut.pcd").write_text("\n".join(lines[:-3]) + "\n")
+    with pytest.raises(InputError, match="truncated PCD"):
+        list(open_source(tmp_path / "cut.pcd").scans())
+
+
 def test_npz_folder_and_glob_are_in_stamp_order(tmp_path):
     scans = _scans(3)
     for s in scans:
