@@ -124,23 +124,36 @@ def _format(value: Any) -> str:
     return str(value)
 
 
-def _parse(value: str) -> Any:
-    if value in ("True", "False"):
-        return value == "True"
+def parse_cell(text: str) -> Any:
+    """A CSV cell as bool, int, float (NaN for 'nan') or the text itself."""
+    s = text.strip()
+    low = s.lower()
+    if low in ("true", "false"):
+        return low == "true"
     for cast in (int, float):
         try:
-            return cast(value)
+            return cast(s)
         except ValueError:
             pass
-    return value
+    return s
 
 
 def read_trials_csv(path: Path) -> list[dict[str, Any]]:
-    """Rows of a trials.csv, with numbers and booleans parsed."""
+    """Rows of a ``trials.csv`` with parsed cells ([] when there is none); ``InputError`` for a
+    file that is unreadable or has no ``trial`` column of whole numbers."""
+    path = Path(path)
     if not path.is_file():
         return []
-    with open(path, newline="") as f:
-        return [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            rows = [{k: parse_cell(v or "") for k, v in row.items() if k} for row in reader]
+            columns = reader.fieldnames or []
+    except (OSError, csv.Error, UnicodeDecodeError) as exc:
+        raise InputError(f"unreadable CSV ({type(exc).__name__})", path) from exc
+    if "trial" not in columns or not all(isinstance(r.get("trial"), int) for r in rows):
+        raise InputError("not a gpnav trials.csv (no 'trial' column of whole numbers)", path)
+    return rows
 
 
 def write_trials_csv(path: Path, rows: list[dict[str, Any]]) -> None:

@@ -28,6 +28,7 @@ noise, localisation noise, planner sampling) flows from ``seed`` through indepen
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 import time
@@ -216,8 +217,8 @@ def run_trial(
                 end_reason = "timeout"
                 break
             if now >= tc.stuck_window_s:
-                back = int(round(tc.stuck_window_s / period_s))
-                past = np.array([log["x"][-1 - back], log["y"][-1 - back]])
+                back = bisect.bisect_left(log["t"], now - tc.stuck_window_s)
+                past = np.array([log["x"][back], log["y"][back]])
                 if math.hypot(*(true_pose[:2] - past)) < tc.stuck_distance_m:
                     end_reason = "stuck"
                     break

@@ -13,7 +13,6 @@ folder lacks is left to the report to name.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from dataclasses import dataclass, field
@@ -23,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from gpnav.errors import InputError
+from gpnav.evaluation.runner import read_trials_csv
 
 DEFAULT_METHOD = "gp-rrt"
 DEFAULT_LOCALIZATION = "gt"
@@ -107,22 +107,6 @@ def _read_json(path: Path) -> dict[str, Any]:
     return data
 
 
-def parse_cell(text: str) -> Any:
-    """A CSV cell as bool, int, float (NaN for 'nan' or empty numbers) or the text itself."""
-    s = text.strip()
-    low = s.lower()
-    if low in ("true", "false"):
-        return low == "true"
-    try:
-        return int(s)
-    except ValueError:
-        pass
-    try:
-        return float(s)
-    except ValueError:
-        return s
-
-
 def as_bool(value: Any) -> bool:
     """True/False from a parsed success cell (bool, 0/1, 'yes'...)."""
     if isinstance(value, bool):
@@ -130,20 +114,6 @@ def as_bool(value: Any) -> bool:
     if isinstance(value, int | float):
         return bool(value) and not (isinstance(value, float) and math.isnan(value))
     return str(value).strip().lower() in TRUE_WORDS
-
-
-def read_trials_csv(path: Path) -> list[dict[str, Any]]:
-    """Rows of ``trials.csv`` as dicts with parsed cells; needs at least the ``trial`` column."""
-    try:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = [{k: parse_cell(v or "") for k, v in row.items() if k} for row in reader]
-            columns = reader.fieldnames or []
-    except (OSError, csv.Error, UnicodeDecodeError) as exc:
-        raise InputError(f"unreadable CSV ({type(exc).__name__})", path) from exc
-    if "trial" not in columns:
-        raise InputError("not a gpnav trials.csv (no 'trial' column)", path)
-    return rows
 
 
 def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
