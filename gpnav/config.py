@@ -91,8 +91,6 @@ class RobotProfile:
     weight_step: float = 0.4
     roll_limit_rad: float = 0.524
     pitch_limit_rad: float = 0.785
-    max_speed_mps: float = 0.7
-    max_turn_radps: float = 2.0
 
 
 @dataclass
@@ -233,7 +231,6 @@ ROBOT_PROFILES: dict[str, dict[str, Any]] = {
         "step_crit_m": 0.12,
         "roll_limit_rad": 0.45,
         "pitch_limit_rad": 0.6,
-        "max_speed_mps": 1.0,
     },
 }
 

@@ -67,7 +67,8 @@ class OraclePath:
 
 
 def footprint_cells(robot: RobotProfile, resolution_m: float) -> int:
-    """Side of the square footprint window in cells: odd, nearest to the robot's longer side."""
+    """Side of the square footprint window in cells: the robot's longer side in cells, rounded,
+    then raised to the next odd number when even."""
     n = int(round(max(robot.length_m, robot.width_m) / resolution_m))
     return n if n % 2 else n + 1
 

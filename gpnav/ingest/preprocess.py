@@ -35,14 +35,6 @@ def levelling_rotation(roll_rad: float, pitch_rad: float) -> np.ndarray:
     return ry @ rx
 
 
-def level_points(scan: Scan) -> np.ndarray:
-    """The scan's points levelled by its roll and pitch; unchanged without attitude."""
-    points = np.asarray(scan.points, dtype=np.float64)
-    if not scan.has_attitude:
-        return points.copy()
-    return points @ levelling_rotation(float(scan.roll), float(scan.pitch)).T
-
-
 def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarray:
     """Levelled, cropped, down-sampled points (N, 3) float64, sensor-centred, metres.
 

@@ -157,7 +157,7 @@ def _check_resumable(existing: Path, cfg: GpnavConfig) -> dict[str, float]:
     try:
         previous = LocalMap.load(existing)
     except InputError as exc:
-        raise InputError(f"cannot resume over this frame ({exc}); use --force", existing) from exc
+        raise InputError(f"cannot resume over this frame; use --force ({exc})") from exc
     current = to_dict(cfg)
     if previous.config and previous.config != current:
         raise ConfigError(

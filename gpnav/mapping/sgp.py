@@ -143,7 +143,8 @@ def _base_kernel(cfg: SGPConfig) -> gpytorch.kernels.Kernel:
 
 
 class SGPRModel(gpytorch.models.ExactGP):
-    """GPyTorch SGPR: constant mean, ``InducingPointKernel`` over a scaled base kernel.
+    """GPyTorch SGPR: a linear (plane) or constant mean, ``InducingPointKernel`` over a scaled
+    base kernel.
 
     The inducing inputs are fixed (chosen from the data), the hyperparameters learned.
     """
@@ -230,20 +231,14 @@ class SGPElevationMap:
                 f"sgp.kernel: unknown kernel {self.config.kernel!r} (known: {', '.join(KERNELS)})"
             )
         self._model: SGPRModel | None = None
-        self._optimizer: torch.optim.Optimizer | None = None
         self._mll: gpytorch.mlls.ExactMarginalLogLikelihood | None = None
         self._posterior: dict[str, torch.Tensor] | None = None
         self.hyperparameters: Hyperparameters | None = None
         self.fit_info: dict[str, float | int | bool] = {}
 
-    @property
-    def is_fitted(self) -> bool:
-        return self._posterior is not None
-
     def reset(self) -> None:
         """Forget the warm start: the next fit starts cold."""
         self._model = None
-        self._optimizer = None
         self.hyperparameters = None
 
     def warm_start(self, hyperparameters: Hyperparameters | dict[str, float]) -> None:
@@ -339,7 +334,7 @@ class SGPElevationMap:
             model.set_train_data(x, y, strict=False)
             model.covar_module.inducing_points.data.copy_(u)
         model.set_hyperparameters(start)
-        self._optimizer = torch.optim.Adam(
+        optimizer = torch.optim.Adam(
             [p for p in model.parameters() if p.requires_grad], lr=c.learning_rate
         )
         self._model = model
@@ -350,13 +345,13 @@ class SGPElevationMap:
             warnings.simplefilter("ignore", NumericalWarning)
             try:
                 for _ in range(steps):
-                    self._optimizer.zero_grad()
+                    optimizer.zero_grad()
                     loss = -self._mll(model(x), y)
                     if not torch.isfinite(loss):
                         break
                     best = model.hyperparameters()
                     loss.backward()
-                    self._optimizer.step()
+                    optimizer.step()
                     done += 1
                 else:
                     h = model.hyperparameters()
