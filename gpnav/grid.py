@@ -72,6 +72,12 @@ class GridGeometry:
         )
 
 
+def yaw_rotation(yaw_rad: float) -> np.ndarray:
+    """The 3 x 3 rotation by ``yaw_rad`` about z: levelled map frame -> fixed frame."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def world_to_map_xy(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Fixed-frame (x, y) (..., 2) into the levelled robot (map) frame of ``pose``.
 

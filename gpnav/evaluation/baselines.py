@@ -28,6 +28,7 @@ from gpnav.evaluation.methods import MethodContext, MethodStep, register_method
 from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
+from gpnav.planning.paths import densify
 from gpnav.planning.rrt_star import STATUS_GOAL, STATUS_NONE, STATUS_SUBGOAL, PlanResult
 
 
@@ -54,15 +55,6 @@ def path_plan(
         time_s=time.perf_counter() - t0,
         seed=int(seed),
     )
-
-
-def densify(path_xy: np.ndarray, step_m: float) -> np.ndarray:
-    """Resample a polyline (K, 2) so no piece is longer than ``step_m``; keeps its vertices."""
-    pieces = [path_xy[:1]]
-    for a, b in zip(path_xy[:-1], path_xy[1:], strict=True):
-        k = max(int(math.ceil(np.hypot(*(b - a)) / step_m)), 1)
-        pieces.append(a + (b - a) * np.arange(1, k + 1)[:, None] / k)
-    return np.concatenate(pieces)
 
 
 def truncate_path(path_xy: np.ndarray, length_m: float) -> tuple[np.ndarray, bool]:

@@ -29,6 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 from gpnav.config import RobotProfile
 from gpnav.errors import InputError
 from gpnav.grid import GridGeometry
+from gpnav.planning.paths import shortcut as shortcut_polyline
 from gpnav.simulation.terrain import Terrain
 
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))  # half of the 8-neighbourhood; edges are symmetric
@@ -114,13 +115,7 @@ def _visible(safety: SafetyMap, a: np.ndarray, bs: np.ndarray) -> np.ndarray:
 
 def shortcut(safety: SafetyMap, path_xy: np.ndarray) -> np.ndarray:
     """Line-of-sight shortcutting: keep a vertex only where no straight safe segment skips it."""
-    kept = [0]
-    i = 0
-    while i < len(path_xy) - 1:
-        ok = _visible(safety, path_xy[i], path_xy[i + 1 :])
-        i = i + 1 + int(np.flatnonzero(ok).max()) if ok.any() else i + 1
-        kept.append(i)
-    return path_xy[kept]
+    return shortcut_polyline(path_xy, lambda a, bs: _visible(safety, a, bs))
 
 
 def surface_length_m(terrain: Terrain, path_xy: np.ndarray, spacing_m: float = 0.05) -> float:

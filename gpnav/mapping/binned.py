@@ -31,7 +31,7 @@ from scipy import ndimage
 
 from gpnav.config import BaselineConfig, GpnavConfig, to_dict
 from gpnav.errors import ConfigError
-from gpnav.grid import GridGeometry
+from gpnav.grid import GridGeometry, yaw_rotation
 from gpnav.ingest.preprocess import levelling_rotation
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
@@ -169,11 +169,6 @@ def ground_height_m(points_xyz: np.ndarray, fallback_m: float, share: float = 0.
     return float(np.median(pts[np.argpartition(dist, k - 1)[:k], 2]))
 
 
-def _rot_z(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 class BinnedElevationMap:
     """A robot-centric binned elevation grid fused over scans (see the module docstring).
 
@@ -221,7 +216,7 @@ class BinnedElevationMap:
         if pose is None:  # no pose: this scan alone, in its own frame
             local_pts, local_prior = points, self._initial_ground(scan, points, geometry)
         else:
-            to_world = _rot_z(float(pose[5]))
+            to_world = yaw_rotation(float(pose[5]))
             if self.prior is None:
                 ground = self._initial_ground(scan, points, geometry)
                 self.prior = ground @ to_world.T + pose[:3]

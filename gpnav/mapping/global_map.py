@@ -38,6 +38,7 @@ from gpnav.config import BaselineConfig, RobotProfile
 from gpnav.errors import ConfigError
 from gpnav.grid import GridGeometry
 from gpnav.planning.footprint import blocked_count_image
+from gpnav.planning.paths import shortcut
 
 _MOVES = ((0, 1), (1, 0), (1, 1), (1, -1))  # half of the 8-neighbourhood; edges are symmetric
 
@@ -164,13 +165,7 @@ def _visible(mask: np.ndarray, geometry: GridGeometry, a: np.ndarray, bs: np.nda
 
 def shortcut_path(mask: np.ndarray, geometry: GridGeometry, path_xy: np.ndarray) -> np.ndarray:
     """Line-of-sight shortcutting of a polyline (K, 2) over ``mask`` cells."""
-    kept = [0]
-    i = 0
-    while i < len(path_xy) - 1:
-        ok = _visible(mask, geometry, path_xy[i], path_xy[i + 1 :])
-        i = i + 1 + int(np.flatnonzero(ok).max()) if ok.any() else i + 1
-        kept.append(i)
-    return path_xy[kept]
+    return shortcut(path_xy, lambda a, bs: _visible(mask, geometry, a, bs))
 
 
 @dataclass

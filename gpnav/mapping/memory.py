@@ -13,12 +13,7 @@ from collections import deque
 
 import numpy as np
 
-from gpnav.grid import GridGeometry
-
-
-def _yaw_rotation(yaw_rad: float) -> np.ndarray:
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+from gpnav.grid import GridGeometry, yaw_rotation
 
 
 class PointMemory:
@@ -41,7 +36,7 @@ class PointMemory:
         """
         if self._frames.maxlen == 0:
             return points
-        rotation = _yaw_rotation(float(pose[5]))
+        rotation = yaw_rotation(float(pose[5]))
         position = np.asarray(pose[:3], dtype=np.float64)
         merged = points
         if self._frames:

@@ -53,6 +53,7 @@ from gpnav.config import PlannerConfig, RobotProfile
 from gpnav.errors import InputError
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.footprint import FootprintGrid
+from gpnav.planning.paths import densify, shortcut
 
 STATUS_GOAL = "goal"
 STATUS_SUBGOAL = "subgoal"
@@ -378,24 +379,8 @@ def select_subgoal(
 
 
 def _shortcut(grid: FootprintGrid, path: np.ndarray) -> np.ndarray:
-    """Greedy shortcut: from each kept point, jump to the farthest later point in sight."""
-    keep = [0]
-    i = 0
-    while i < len(path) - 1:
-        later = path[i + 1 :]
-        feasible, _ = _check_segments(grid, np.broadcast_to(path[i], later.shape), later)
-        i = i + 1 + int(np.flatnonzero(feasible)[-1]) if feasible.any() else i + 1
-        keep.append(i)
-    return path[keep]
-
-
-def _densify(path: np.ndarray, step_m: float) -> np.ndarray:
-    """Resample a polyline so that no piece is longer than ``step_m``; keeps its vertices."""
-    pieces = [path[:1]]
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        k = max(int(math.ceil(np.hypot(*(b - a)) / step_m)), 1)
-        pieces.append(a + (b - a) * np.arange(1, k + 1)[:, None] / k)
-    return np.concatenate(pieces)
+    """Greedy shortcut over the footprint checks of ``grid``."""
+    return shortcut(path, lambda a, bs: _check_segments(grid, np.broadcast_to(a, bs.shape), bs)[0])
 
 
 def _path_metrics(grid: FootprintGrid, path: np.ndarray, tau_weight: float) -> tuple[float, float]:
@@ -495,7 +480,7 @@ def plan_path(
     waypoints = np.zeros((0, 3))
     if len(path):
         if planner.shortcut and len(path) > 2:
-            path = _densify(_shortcut(grid, path), planner.step_m)
+            path = densify(_shortcut(grid, path), planner.step_m)
         cost, max_tau = _path_metrics(grid, path, tau_weight)
         z = grid.elevation[grid.flat_index(path[:, 0], path[:, 1])]
         waypoints = np.column_stack([path, z])
