@@ -36,6 +36,11 @@ class PreprocessConfig:
     # Fill the cells the current scan leaves empty (the blind disc around the robot, shadows) with
     # the levelled points of the last N scans, moved by their poses (gpnav.mapping.memory); 0 off.
     memory_scans: int = 3
+    # Negative obstacles (gpnav.traversability.negative_obstacles): every ray bounds the ground
+    # it passed over; a beam without a return (found from lidar's ring pattern) went at least
+    # no_return_range_m (horizontal) without meeting the ground.
+    negative_obstacles: bool = True
+    no_return_range_m: float = 5.0
 
 
 @dataclass
@@ -49,27 +54,40 @@ class GridConfig:
 
 @dataclass
 class SGPConfig:
-    """Sparse GP elevation model (GPyTorch SGPR)."""
+    """Sparse GP elevation model (GPyTorch SGPR kernels and likelihood, collapsed bound, L-BFGS)."""
 
     kernel: str = "se"  # se | matern32 | matern52 | rq
     mean: str = "linear"  # linear (a learned plane: tilted ground, no rim artefacts) | constant
-    inducing_points: int = 80  # chosen by measured RMSE and time (benchmarks/bench_map.py)
-    max_points: int = 2000  # random subset used for the fit (seeded); 0 uses all
-    iterations: int = 30  # Adam steps of marginal-likelihood maximisation on a cold start
-    warm_iterations: int = 3  # steps when warm-started from the previous frame
-    learning_rate: float = 0.05
+    inducing_points: int = 100  # chosen by measured accuracy and time (benchmarks/bench_map.py)
+    max_points: int = 800  # random subset used for the fit (seeded); 0 uses all
+    # L-BFGS (strong Wolfe) iterations on the collapsed bound: at most this many on a cold start,
+    # and from the previous frame's values; the fit stops earlier at convergence (tolerances).
+    iterations: int = 60
+    warm_iterations: int = 25
+    tolerance_grad: float = 1e-4  # on the bound per point (nats)
+    tolerance_change: float = 1e-7
     initial_lengthscale_m: float = 1.0
-    initial_noise_m2: float = 1e-3
     min_noise_m2: float = 1e-6
     min_lengthscale_m: float = 0.1
-    # prior height std >= 0.2 m: unobserved cells stay uncertain (above robot.sigma_crit_m)
-    min_outputscale_m2: float = 0.04
+    min_outputscale_m2: float = 1e-5  # a numerical floor only: the scale is learned from data
     jitter: float = 1e-6
     min_points: int = 20  # fewer finite points than this cannot be fitted
     seed: int = 0
     # torch threads during fit and predict (restored after); 0 keeps torch's own setting.
     # Small matrices: one thread measured 10-40x faster than two on the 2-core machine.
     torch_threads: int = 1
+    # Per-cell evidence fused with the GP: a cell holding points takes the precision-weighted
+    # mean of the GP's prediction (latent variance + noise) and the mean of its points (their
+    # spread / count, at least point_sigma_m per point); 0 cells use the GP alone.
+    fuse_cells: bool = True
+    point_sigma_m: float = 0.02
+    # Standing start: the wheels stand on the ground, so the wheel-contact plane under the
+    # footprint (robot.sensor_height_m below the sensor, along the robot's up axis) enters the
+    # fit as points of this height sigma (rough ground under the tyres); the LiDAR's blind disc
+    # is then filled by the GP between it and the first ring, with the GP's variance.
+    standing_start: bool = True
+    contact_sigma_m: float = 0.05
+    contact_spacing_m: float = 0.1
 
 
 @dataclass

@@ -25,6 +25,7 @@ from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import ConfigError, FitError, GpnavError, InputError
 from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
+from gpnav.mapping.fusion import cell_statistics, contact_points, fuse_cells
 from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.memory import PointMemory
 from gpnav.mapping.sgp import SGPElevationMap
@@ -33,6 +34,11 @@ from gpnav.traversability.features import (
     slope_from_gradient,
     step_height,
     traversability,
+)
+from gpnav.traversability.negative_obstacles import (
+    missing_beam_directions,
+    negative_obstacles,
+    sight_line_bound,
 )
 
 STAGES = ("preprocess", "fit", "predict", "traversability", "total")
@@ -52,28 +58,70 @@ def map_points(
     stamp_ns: int = 0,
     frame_index: int = 0,
     pose: np.ndarray | None = None,
+    bound_m: np.ndarray | None = None,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
-    ``model`` is fitted in place (warm start); a fresh one is used when None. Stage times (s)
-    are in ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
+    ``model`` is fitted in place (warm start); a fresh one is used when None. With
+    ``sgp.standing_start`` the wheel-contact plane under the footprint joins the points (turned
+    by the pose's roll and pitch when the points were levelled with them). With
+    ``sgp.fuse_cells`` each cell's points are fused with the GP's prediction
+    (``gpnav.mapping.fusion``); the variance layer is the predictive variance of the cell's
+    height. ``bound_m`` (H x W, NaN where unknown) is the sight-line bound of
+    ``gpnav.traversability.negative_obstacles``: unobserved cells are lowered to it, and those
+    that lie a step below the nearest observed ground are untraversable. Stage times (s) are in ``LocalMap.timings_s``. Raises ``FitError`` when the frame
+    cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
+    sgp, robot = cfg.sgp, cfg.robot
     t0 = time.perf_counter()
-    hyper = model.fit(points)
+    finite = int(np.isfinite(np.asarray(points, dtype=np.float64)).all(axis=1).sum())
+    if finite < sgp.min_points:  # the standing start adds no evidence of the scan's own
+        raise FitError(
+            f"only {finite} finite points, at least {sgp.min_points} are needed to fit the map"
+        )
+    fit_points = points
+    contact = None
+    if sgp.standing_start:
+        roll = pitch = 0.0
+        if cfg.preprocess.level and pose is not None and np.all(np.isfinite(pose[3:5])):
+            roll, pitch = float(pose[3]), float(pose[4])
+        contact = contact_points(
+            robot.sensor_height_m, robot.length_m, robot.width_m, sgp.contact_spacing_m, roll, pitch
+        )
+        fit_points = np.concatenate([points, contact])
+    hyper = model.fit(fit_points)
     t1 = time.perf_counter()
     geometry = grid_geometry(cfg)
     xs, ys = geometry.cell_centres()
     mean, variance, gradient = model.predict(np.stack([xs.ravel(), ys.ravel()], axis=1))
     shape = geometry.shape
     elevation = mean.reshape(shape)
-    variance = variance.reshape(shape)
-    slope = slope_from_gradient(gradient.reshape(*shape, 2))
+    variance = variance.reshape(shape) + hyper.noise_m2  # the height of a cell, not the latent f
+    gradient = gradient.reshape(*shape, 2)
+    observed = cell_statistics(points, geometry)[0] > 0
+    if sgp.fuse_cells:
+        elevation, variance, _ = fuse_cells(
+            elevation, variance, gradient, points, geometry, sgp.point_sigma_m
+        )
+    if contact is not None:
+        if sgp.fuse_cells:
+            elevation, variance, _ = fuse_cells(
+                elevation, variance, gradient, contact, geometry, sgp.contact_sigma_m
+            )
+        observed |= cell_statistics(contact, geometry)[0] > 0
+    slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
-    robot = cfg.robot
+    drop = np.zeros(shape, dtype=bool)
+    if bound_m is not None:
+        drop = negative_obstacles(elevation, observed, bound_m, robot.step_crit_m)
+        with np.errstate(invalid="ignore"):
+            lower = ~observed & (elevation > bound_m)
+        elevation = np.where(lower, bound_m, elevation)
     flat = flatness(elevation, geometry.resolution_m, robot.footprint_cells)
     step = step_height(elevation, robot.footprint_cells)
     tau = traversability(slope, flat, step, np.sqrt(variance), robot)
+    tau = np.where(drop, 1.0, tau)
     t3 = time.perf_counter()
     return LocalMap(
         geometry=geometry,
@@ -88,7 +136,12 @@ def map_points(
         stamp_ns=stamp_ns,
         frame_index=frame_index,
         pose=pose,
-        hyperparameters={**hyper.to_dict(), **model.fit_info},
+        hyperparameters={
+            **hyper.to_dict(),
+            **model.fit_info,
+            "contact_points": 0 if contact is None else len(contact),
+            "negative_obstacle_cells": int(drop.sum()),
+        },
         config=to_dict(cfg),
         timings_s={"fit": t1 - t0, "predict": t2 - t1, "traversability": t3 - t2},
     )
@@ -112,13 +165,36 @@ def map_scan(
     points = preprocess(scan, cfg.preprocess, cfg.grid)
     if memory is not None and scan.pose is not None:
         points = memory.merge(points, scan.pose, grid_geometry(cfg))
+    bound = scan_sight_bound(scan, cfg) if cfg.preprocess.negative_obstacles else None
     t1 = time.perf_counter()
     local_map = map_points(
-        points, cfg, model, stamp_ns=scan.stamp_ns, frame_index=scan.index, pose=scan.pose
+        points,
+        cfg,
+        model,
+        stamp_ns=scan.stamp_ns,
+        frame_index=scan.index,
+        pose=scan.pose,
+        bound_m=bound,
     )
     local_map.timings_s["preprocess"] = t1 - t0
     local_map.timings_s["total"] = time.perf_counter() - t0
     return local_map
+
+
+def scan_sight_bound(scan: Scan, cfg: GpnavConfig) -> np.ndarray:
+    """The sight-line bound (H x W) of one scan's returns and missing beams, levelled as
+    ``preprocess`` levels them (``gpnav.traversability.negative_obstacles``)."""
+    from gpnav.ingest.preprocess import levelling_rotation
+
+    raw = np.asarray(scan.points, dtype=np.float64)
+    raw = raw[np.isfinite(raw).all(axis=1)]
+    rotation = np.eye(3)
+    if cfg.preprocess.level and scan.has_attitude:
+        rotation = levelling_rotation(float(scan.roll), float(scan.pitch))
+    missing = missing_beam_directions(raw, cfg.lidar) @ rotation.T
+    return sight_line_bound(
+        raw @ rotation.T, grid_geometry(cfg), missing, cfg.preprocess.no_return_range_m
+    )
 
 
 @dataclass

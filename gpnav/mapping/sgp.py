@@ -174,6 +174,39 @@ class SGPRModel(gpytorch.models.ExactGP):
             self.mean_module(inputs), self.covar_module(inputs)
         )
 
+    def collapsed_bound(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """Titsias' collapsed evidence lower bound F (nats) of heights y (n,) at x (n, 2), with
+        inducing inputs u (m, 2), from GPyTorch's kernel, mean and likelihood modules::
+
+            F = log N(y | m(X), Qff + sn^2 I) - tr(Kff - Qff) / (2 sn^2),  Qff = Kfu Kuu^-1 Kuf
+
+        in O(n m^2) with A = L^-1 Kuf / sn (L = chol Kuu), B = I + A A^T = LB LB^T and
+        c = LB^-1 A r / sn: log|Qff + sn^2 I| = n log sn^2 + 2 sum log diag LB,
+        r^T (Qff + sn^2 I)^-1 r = (r.r - c.c) / sn^2, tr Qff = sn^2 sum A^2. The same objective
+        as GPyTorch's SGPR marginal log likelihood (times n), without its dense n x n path.
+        """
+        s = self.scaled.outputscale
+        noise = self.likelihood.noise.squeeze()
+        eye = torch.eye(len(u), dtype=x.dtype)
+        base = self.scaled.base_kernel  # its dense forward: no lazy tensors on this hot path
+        kuu = s * base.forward(u, u) + (self.cfg.jitter * s) * eye
+        kuf = s * base.forward(u, x)
+        lu = torch.linalg.cholesky(kuu)
+        sn = noise.sqrt()
+        a = torch.linalg.solve_triangular(lu, kuf, upper=False) / sn
+        lb = torch.linalg.cholesky(eye + a @ a.T)
+        r = y - self.mean_module(x)
+        c = torch.linalg.solve_triangular(lb, (a @ r)[:, None], upper=False)[:, 0] / sn
+        n = len(y)
+        return (
+            -0.5 * n * math.log(2.0 * math.pi)
+            - 0.5 * n * noise.log()
+            - lb.diagonal().log().sum()
+            - 0.5 * (r @ r) / noise
+            + 0.5 * (c @ c)
+            - 0.5 * (n * s - noise * (a * a).sum()) / noise
+        )
+
     def hyperparameters(self) -> Hyperparameters:
         base = self.scaled.base_kernel
         if self.cfg.mean == "linear":
@@ -233,6 +266,7 @@ class SGPElevationMap:
         self._model: SGPRModel | None = None
         self._mll: gpytorch.mlls.ExactMarginalLogLikelihood | None = None
         self._posterior: dict[str, torch.Tensor] | None = None
+        self._data: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
         self.hyperparameters: Hyperparameters | None = None
         self.fit_info: dict[str, float | int | bool] = {}
 
@@ -255,7 +289,8 @@ class SGPElevationMap:
         self.hyperparameters = hyperparameters
 
     def _default_hyperparameters(self, points: np.ndarray) -> Hyperparameters:
-        """Cold-start values: the least-squares plane (or mean) and the residual variance."""
+        """Cold-start values from the data: the least-squares plane (or mean), the residual
+        variance as output scale and a tenth of it as noise."""
         c = self.config
         if c.mean == "linear":
             design = np.column_stack([np.ones(len(points)), points[:, :2]])
@@ -266,7 +301,7 @@ class SGPElevationMap:
         return Hyperparameters(
             lengthscale_m=c.initial_lengthscale_m,
             outputscale_m2=max(float(np.var(residual)), c.min_outputscale_m2),
-            noise_m2=c.initial_noise_m2,
+            noise_m2=max(0.1 * float(np.var(residual)), 10.0 * c.min_noise_m2),
             mean_m=float(coef[0]),
             mean_dzdx=float(coef[1]),
             mean_dzdy=float(coef[2]),
@@ -311,11 +346,12 @@ class SGPElevationMap:
             self.reset()
             raise FitError(f"no positive-definite SGP posterior for {len(pts)} points")
         self._posterior = posterior
+        self._data = (x, y, u)
         self.hyperparameters = h
         self.fit_info = {
             "points": len(pts),
             "inducing": len(u),
-            "steps": steps,
+            "evaluations": steps,
             "warm": warm,
             "fallback": fallback,
         }
@@ -324,43 +360,64 @@ class SGPElevationMap:
     def _learn(
         self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, start: Hyperparameters, steps: int
     ) -> tuple[Hyperparameters, int]:
-        """Adam on the SGPR bound from ``start``; the last finite iterate survives any failure."""
+        """L-BFGS on the collapsed SGPR bound from ``start``, to convergence or ``steps``
+        iterations; the last finite iterate survives any failure. Returns (values, bound
+        evaluations)."""
         c = self.config
         model = self._model
         if model is None or model.covar_module.inducing_points.shape != u.shape:
             model = SGPRModel(x, y, u, c)
-            self._mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
         else:
             model.set_train_data(x, y, strict=False)
             model.covar_module.inducing_points.data.copy_(u)
         model.set_hyperparameters(start)
-        optimizer = torch.optim.Adam(
-            [p for p in model.parameters() if p.requires_grad], lr=c.learning_rate
-        )
         self._model = model
-        model.train()
+        params = [p for p in model.parameters() if p.requires_grad]
+        optimizer = torch.optim.LBFGS(
+            params,
+            lr=1.0,
+            max_iter=steps,
+            tolerance_grad=c.tolerance_grad,
+            tolerance_change=c.tolerance_change,
+            history_size=10,
+            line_search_fn="strong_wolfe",
+        )
+        evaluations = 0
+
+        def closure() -> torch.Tensor:
+            nonlocal evaluations
+            evaluations += 1
+            optimizer.zero_grad()
+            loss = -model.collapsed_bound(x, y, u) / len(y)
+            if torch.isfinite(loss):
+                loss.backward()
+            return loss
+
         best = start
-        done = 0
-        with warnings.catch_warnings(), gpytorch.settings.cholesky_jitter(double_value=c.jitter):
+        with warnings.catch_warnings():
             warnings.simplefilter("ignore", NumericalWarning)
             try:
-                for _ in range(steps):
-                    optimizer.zero_grad()
-                    loss = -self._mll(model(x), y)
-                    if not torch.isfinite(loss):
-                        break
-                    best = model.hyperparameters()
-                    loss.backward()
-                    optimizer.step()
-                    done += 1
-                else:
-                    h = model.hyperparameters()
-                    if all(math.isfinite(v) for v in h.to_dict().values()):
-                        best = h
+                optimizer.step(closure)
+                h = model.hyperparameters()
+                if all(math.isfinite(v) for v in h.to_dict().values()):
+                    best = h
             except (RuntimeError, ValueError):
-                pass  # NotPSDError, NaN in Cholesky: keep the last finite iterate
+                pass  # a Cholesky that failed mid-search: keep the start
         model.set_hyperparameters(best)
-        return best, done
+        return best, evaluations
+
+    def bound(self, hyperparameters: Hyperparameters | None = None) -> float:
+        """The collapsed bound per point (nats) of the last fit's points at ``hyperparameters``
+        (default: the fitted ones), to compare a fit with a converged one."""
+        if self._model is None or self._data is None or self.hyperparameters is None:
+            raise FitError("the elevation model has not been fitted")
+        x, y, u = self._data
+        model = self._model
+        with torch.no_grad(), torch_threads(self.config.torch_threads):
+            model.set_hyperparameters(hyperparameters or self.hyperparameters)
+            value = float(model.collapsed_bound(x, y, u)) / len(y)
+            model.set_hyperparameters(self.hyperparameters)
+        return value
 
     def _closed_form(
         self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, h: Hyperparameters

@@ -14,7 +14,8 @@ from gpnav.mapping.memory import PointMemory
 from gpnav.mapping.pipeline import frame_path, grid_geometry, map_input, map_scan
 from gpnav.simulation.terrain import Terrain
 
-CFG = merge(GpnavConfig(), {"sgp": {"iterations": 15}})
+# no standing start: the memory alone must fill the blind disc here
+CFG = merge(GpnavConfig(), {"sgp": {"iterations": 15, "standing_start": False}})
 
 
 def test_merge_moves_remembered_points_into_the_current_frame() -> None:

@@ -32,7 +32,10 @@ def _config(kernel: str, **changes: object) -> SGPConfig:
 def test_closed_form_posterior_matches_gpytorch(kernel: str, mean: str) -> None:
     points = _bumpy_points()
     points[:, 2] += 0.1 * points[:, 0]
-    model = SGPElevationMap(_config(kernel, mean=mean))
+    # The posterior at given hyperparameters is compared, so a short fit serves: at the optimum
+    # the learned length-scale leaves Kuu conditioned badly enough that GPyTorch's own float64
+    # path drifts by millimetres, while the dense reference below still agrees to 1e-7.
+    model = SGPElevationMap(_config(kernel, mean=mean, iterations=2))
     model.fit(points)
     query = np.random.default_rng(2).uniform(-6.0, 6.0, size=(300, 2))
     mean, variance, _ = model.predict(query)
@@ -103,14 +106,15 @@ def test_gradient_is_the_derivative_of_the_mean(kernel: str) -> None:
 
 def test_hyperparameters_are_learned_and_warm_started() -> None:
     points = _bumpy_points()
-    model = SGPElevationMap(_config("se"))
+    model = SGPElevationMap(_config("se", iterations=100))  # to convergence
     first = model.fit(points)
-    assert model.fit_info["steps"] == 15 and not model.fit_info["warm"]
+    assert 0 < model.fit_info["evaluations"] and not model.fit_info["warm"]
     assert first.lengthscale_m != pytest.approx(1.0, abs=0.02)  # moved from the initial value
     assert first.noise_m2 < 5e-3
     second = model.fit(points + np.array([0.0, 0.0, 0.01]))
-    assert model.fit_info["warm"] and model.fit_info["steps"] == SGPConfig().warm_iterations
-    assert second.lengthscale_m == pytest.approx(first.lengthscale_m, rel=0.2)
+    assert model.fit_info["warm"] and model.fit_info["evaluations"] > 0
+    # the same surface one centimetre higher: the mean moves, the optimum of the rest does not
+    assert second.lengthscale_m == pytest.approx(first.lengthscale_m, rel=0.05)
 
 
 def test_same_seed_same_result() -> None:

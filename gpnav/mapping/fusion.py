@@ -1,0 +1,101 @@
+"""Per-cell evidence fused with the GP prior, and the standing start's wheel-contact points.
+
+The sparse GP draws a smooth surface through m inducing inputs; what it cannot follow (ridges
+finer than its inducing spacing, roughness) it calls noise, sigma_n^2. The height of a cell is
+therefore predicted by the GP as N(mu, v + sigma_n^2): the latent variance v of the smooth
+surface plus the GP's own noise, which is what a single cell's deviation from that surface is
+under the model. A cell holding n points has a second, independent estimate: the mean of its
+points, moved to the cell centre along the GP's gradient (the points' centroid is not the
+centre), with variance s_c^2 / n, where s_c^2 is the spread of the cell's points about their
+mean shrunk towards the frame's pooled spread (a cell of one or two points says little about
+its own spread) and never below ``point_sigma_m^2``. The two are combined by their precisions::
+
+    var = 1 / (1 / (v + sigma_n^2) + n / s_c^2),   mean = var (mu / (v + sigma_n^2) + n zbar / s_c^2)
+
+Where there are many points this is the binned mean, where there are none the GP; the variance
+is the predictive variance of the cell's height in both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gpnav.grid import GridGeometry
+from gpnav.ingest.preprocess import levelling_rotation
+
+_SHRINK_POINTS = 2.0  # the pooled spread counts as this many points in a cell's spread
+
+
+def cell_statistics(
+    points: np.ndarray, geometry: GridGeometry
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per cell (H x W): point count, mean height, centroid (H x W x 2) and sum of squared
+    deviations of the heights of the points (n, 3) inside the grid."""
+    pts = np.asarray(points, dtype=np.float64)
+    pts = pts[geometry.contains(pts[:, :2])]
+    rc = geometry.world_to_cell(pts[:, :2])
+    flat = rc[:, 0] * geometry.shape[1] + rc[:, 1]
+    size = geometry.shape[0] * geometry.shape[1]
+    count = np.bincount(flat, minlength=size).astype(np.float64)
+    safe = np.maximum(count, 1.0)
+    mean_z = np.bincount(flat, pts[:, 2], minlength=size) / safe
+    mean_x = np.bincount(flat, pts[:, 0], minlength=size) / safe
+    mean_y = np.bincount(flat, pts[:, 1], minlength=size) / safe
+    sq = np.bincount(flat, (pts[:, 2] - mean_z[flat]) ** 2, minlength=size)
+    shape = geometry.shape
+    centroid = np.stack([mean_x, mean_y], axis=-1).reshape(*shape, 2)
+    return count.reshape(shape), mean_z.reshape(shape), centroid, sq.reshape(shape)
+
+
+def fuse_cells(
+    gp_mean_m: np.ndarray,
+    gp_variance_m2: np.ndarray,
+    gradient: np.ndarray,
+    points: np.ndarray,
+    geometry: GridGeometry,
+    point_sigma_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fused elevation (H x W, m), its variance (m^2) and the per-cell point count.
+
+    ``gp_variance_m2`` is the GP's predictive variance of a cell's height (latent + noise);
+    ``gradient`` (H x W x 2) the GP mean's gradient, used to move each cell's point mean to the
+    cell centre.
+    """
+    count, mean_z, centroid, sq = cell_statistics(points, geometry)
+    xs, ys = geometry.cell_centres()
+    offset = np.stack([xs, ys], axis=-1) - centroid
+    at_centre = mean_z + np.sum(gradient * offset, axis=-1)
+    several = count >= 2
+    floor = point_sigma_m**2
+    pooled = float(sq[several].sum() / max((count[several] - 1).sum(), 1.0)) if several.any() else 0
+    pooled = max(pooled, floor)
+    spread = (sq + _SHRINK_POINTS * pooled) / (np.maximum(count - 1.0, 0.0) + _SHRINK_POINTS)
+    spread = np.maximum(spread, floor)
+    prior_precision = 1.0 / np.maximum(gp_variance_m2, 1e-12)
+    data_precision = count / spread
+    variance = 1.0 / (prior_precision + data_precision)
+    mean = variance * (gp_mean_m * prior_precision + at_centre * data_precision)
+    observed = count > 0
+    return np.where(observed, mean, gp_mean_m), np.where(observed, variance, gp_variance_m2), count
+
+
+def contact_points(
+    sensor_height_m: float,
+    length_m: float,
+    width_m: float,
+    spacing_m: float,
+    roll_rad: float = 0.0,
+    pitch_rad: float = 0.0,
+) -> np.ndarray:
+    """Points (k, 3) of the wheel-contact plane under the footprint, in the levelled frame.
+
+    The plane lies ``sensor_height_m`` below the sensor along the robot's up axis; roll and
+    pitch (the levelling of the scan) turn it as they turn the scan.
+    """
+    nx = max(int(round(length_m / spacing_m)) + 1, 2)
+    ny = max(int(round(width_m / spacing_m)) + 1, 2)
+    gx, gy = np.meshgrid(
+        np.linspace(-length_m / 2, length_m / 2, nx), np.linspace(-width_m / 2, width_m / 2, ny)
+    )
+    body = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, -sensor_height_m)], axis=1)
+    return body @ levelling_rotation(roll_rad, pitch_rad).T

@@ -1,0 +1,128 @@
+"""Negative obstacles: drops the LiDAR cannot see into (pits, ditches, cliff edges, far sides).
+
+A LiDAR's first return says the ray met nothing before it: the ground under every cell the ray
+passed over lies *below* the ray there. So each cell gets an upper bound on its ground height,
+
+    U(c) = r_c * min over rays of its azimuth sector reaching beyond r_c of (z_hit / r_hit),
+
+from the returns (z_hit, r_hit: levelled height and horizontal range of the hit) and from the
+beams that returned nothing (they went at least ``no_return_range_m`` without meeting ground:
+a virtual hit there, along the beam). The bound is what a far wall seen lower than the near rim,
+a return from below the surface, or a missing ground return all say. A cell that holds no point,
+and whose bound lies more than ``robot.step_crit_m`` below the ground seen nearest to it, is a
+drop the robot cannot see the bottom of: a negative obstacle, never traversable. Elsewhere an
+unobserved cell's elevation is only lowered to the bound (the ground cannot stand above a ray
+that passed over it).
+
+Missing beams are found from the ring pattern of ``LidarConfig`` (beams spread evenly over the
+vertical field of view): each return's ring follows from its elevation angle in the sensor
+frame. When the returns do not match that pattern (another sensor), missing beams are not used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gpnav.config import LidarConfig
+from gpnav.grid import GridGeometry
+
+SECTORS = 720  # azimuth sectors of the bound (0.5 deg)
+_RING_TOLERANCE_RAD = np.deg2rad(0.25)
+_RING_MATCH_SHARE = 0.9  # share of returns on the ring pattern needed to trust missing beams
+_NO_RETURN_AZIMUTHS = 360  # azimuth bins in which a beam counts as missing (1 deg)
+
+
+def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np.ndarray:
+    """Unit directions (k, 3), sensor frame, of (ring, 1-deg azimuth) bins with no return; empty
+    when the returns do not follow the ring pattern of ``lidar``."""
+    pts = np.asarray(sensor_points, dtype=np.float64)
+    if len(pts) == 0 or lidar.beams < 2:
+        return np.empty((0, 3))
+    half = np.deg2rad(lidar.vertical_fov_deg) / 2
+    spacing = 2 * half / (lidar.beams - 1)
+    elevation = np.arctan2(pts[:, 2], np.hypot(pts[:, 0], pts[:, 1]))
+    ring_f = (elevation + half) / spacing
+    ring = np.rint(ring_f).astype(np.int64)
+    on_pattern = (np.abs(ring_f - ring) * spacing <= _RING_TOLERANCE_RAD) & (ring >= 0)
+    on_pattern &= ring < lidar.beams
+    if on_pattern.mean() < _RING_MATCH_SHARE:
+        return np.empty((0, 3))
+    azimuth = np.arctan2(pts[:, 1], pts[:, 0])
+    abin = ((azimuth + np.pi) / (2 * np.pi) * _NO_RETURN_AZIMUTHS).astype(np.int64)
+    abin = np.clip(abin, 0, _NO_RETURN_AZIMUTHS - 1)
+    seen = np.zeros((lidar.beams, _NO_RETURN_AZIMUTHS), dtype=bool)
+    seen[ring[on_pattern], abin[on_pattern]] = True
+    rings, bins = np.nonzero(~seen)
+    el = -half + rings * spacing
+    az = -np.pi + (bins + 0.5) * (2 * np.pi / _NO_RETURN_AZIMUTHS)
+    return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=1)
+
+
+def sight_line_bound(
+    levelled_points: np.ndarray,
+    geometry: GridGeometry,
+    missing_directions: np.ndarray | None = None,
+    no_return_range_m: float = 5.0,
+) -> np.ndarray:
+    """U (H x W, m): the highest the ground under each cell can be given the rays that passed
+    over it (NaN where none did).
+
+    ``levelled_points`` (n, 3) are every return of the scan, levelled and sensor-centred;
+    ``missing_directions`` (k, 3) the levelled directions of beams without a return.
+    """
+    pts = np.asarray(levelled_points, dtype=np.float64)
+    if missing_directions is not None and len(missing_directions):
+        d = np.asarray(missing_directions, dtype=np.float64)
+        d = d[d[:, 2] < 0]
+        horizontal = np.hypot(d[:, 0], d[:, 1])
+        d = d[horizontal > 1e-6]
+        virtual = d * (no_return_range_m / np.hypot(d[:, 0], d[:, 1]))[:, None]
+        pts = np.concatenate([pts, virtual])
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    pts, r = pts[r > 1e-3], r[r > 1e-3]
+    bound = np.full(geometry.shape, np.nan)
+    if len(pts) == 0:
+        return bound
+    sector = _sector(pts[:, 0], pts[:, 1])
+    tangent = pts[:, 2] / r
+    # Sorted by sector, then by range from far to near, a running minimum of the tangent gives,
+    # at each point, the lowest ray of its sector reaching at least as far. The sector offset
+    # keeps the running minimum from leaking across sectors.
+    order = np.lexsort((-r, sector))
+    sector, r, tangent = sector[order], r[order], tangent[order]
+    spread = float(tangent.max() - tangent.min()) + 1.0
+    running = np.minimum.accumulate(tangent - sector * spread) + sector * spread
+    r_top = float(r.max()) + 1.0
+    keys = sector * r_top + (r_top - r)  # ascending
+    xs, ys = geometry.cell_centres()
+    rc = np.hypot(xs, ys)
+    sc = _sector(xs, ys)
+    # the last point of the cell's sector whose range exceeds the cell's
+    idx = np.searchsorted(keys, sc * r_top + (r_top - rc), side="left") - 1
+    ok = idx >= 0
+    idx_safe = np.maximum(idx, 0)
+    ok &= sector[idx_safe] == sc
+    return np.where(ok, rc * running[idx_safe], np.nan)
+
+
+def _sector(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    s = ((np.arctan2(y, x) + np.pi) / (2 * np.pi) * SECTORS).astype(np.int64)
+    return np.clip(s, 0, SECTORS - 1)
+
+
+def negative_obstacles(
+    elevation_m: np.ndarray,
+    observed: np.ndarray,
+    bound_m: np.ndarray,
+    step_crit_m: float,
+) -> np.ndarray:
+    """H x W bool: unobserved cells whose ground lies (by the sight-line bound) more than
+    ``step_crit_m`` below the elevation of the nearest observed cell."""
+    from scipy import ndimage
+
+    if not observed.any():
+        return np.zeros(observed.shape, dtype=bool)
+    _, (rows, cols) = ndimage.distance_transform_edt(~observed, return_indices=True)
+    nearest = elevation_m[rows, cols]
+    with np.errstate(invalid="ignore"):
+        return ~observed & np.isfinite(bound_m) & (nearest - bound_m > step_crit_m)
