@@ -96,11 +96,53 @@ def recipe_map(points: np.ndarray, geometry: GridGeometry) -> tuple[np.ndarray, 
     )
 
 
+def accuracy(frames: int) -> None:
+    """GP vs binned mean vs nearest fill, 2-sigma coverage and stage times, beside the recipe,
+    on scan sets of ridged and DEM-like terrains (several seeds, sensor 0.8 m, tilted poses)."""
+    from gpnav.evaluation.map_accuracy import frame_accuracy, scan_set
+    from gpnav.simulation.rugged import dem_like_terrain, ridged_terrain
+
+    cfg = merge(GpnavConfig(), {"robot": {"sensor_height_m": 0.8}})
+    geometry = grid_geometry(cfg)
+    print(
+        "\nterrain      RMSE observed: GP / binned / recipe   unobserved <=4.5 m: GP / nearest"
+        " / recipe   2-sigma coverage obs / unobs (recipe)   ms: GP total / recipe"
+    )
+    for make in (ridged_terrain, dem_like_terrain):
+        for seed in (0, 1, 2):
+            terrain = make(seed)
+            model = SGPElevationMap(cfg.sgp)
+            rows, totals, recipe_rows, recipe_ms = [], [], [], []
+            for scan in scan_set(terrain, frames, seed, 0.8):
+                local_map = map_scan(scan, cfg, model)
+                points = preprocess(scan, cfg.preprocess, cfg.grid)
+                rows.append(frame_accuracy(local_map, points, terrain))
+                totals.append(local_map.timings_s["total"])
+                t0 = time.perf_counter()
+                mean, variance = recipe_map(points, geometry)
+                recipe_ms.append(time.perf_counter() - t0)
+                lm = LocalMap(geometry, {"elevation": mean, "variance": variance}, pose=scan.pose)
+                recipe_rows.append(frame_accuracy(lm, points, terrain))
+            m = {k: np.nanmean([getattr(r, k) for r in rows]) for k in vars(rows[0])}
+            r = {k: np.nanmean([getattr(x, k) for x in recipe_rows]) for k in vars(rows[0])}
+            print(
+                f"{terrain.name:<12} {m['gp_observed_m']:.3f} / {m['binned_observed_m']:.3f} / "
+                f"{r['gp_observed_m']:.3f}        {m['gp_unobserved_m']:.3f} / "
+                f"{m['nearest_unobserved_m']:.3f} / {r['gp_unobserved_m']:.3f}"
+                f"   {m['coverage_observed']:.2f} / {m['coverage_unobserved']:.2f} "
+                f"({r['coverage_observed']:.2f} / {r['coverage_unobserved']:.2f})"
+                f"   {np.median(totals[1:]) * 1e3:.0f} / {np.median(recipe_ms[1:]) * 1e3:.0f}"
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=8)
     parser.add_argument("--threads", type=int, default=1, help="torch threads for the recipe")
     parser.add_argument("--sweep", action="store_true", help="also sweep inducing points / voxel")
+    parser.add_argument(
+        "--accuracy", action="store_true", help="also: accuracy and coverage on rugged terrains"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -149,6 +191,9 @@ def main() -> None:
     print(f"\nspeed-up (median total): {theirs / ours:.1f}x")
     print(f"RMSE over observed cells: gpnav {np.mean(rmse):.4f} m, ", end="")
     print(f"recipe {np.mean(recipe_rmse):.4f} m")
+
+    if args.accuracy:
+        accuracy(args.frames)
 
     if args.sweep:
         print("\nsweep (warm frames): inducing, voxel -> median total ms, RMSE m")

@@ -50,9 +50,7 @@ def scan_set(
         ground = float(terrain.height(np.array(x), np.array(y)))
         position = np.array([x, y, ground + sensor_height_m])
         points, _ = sensor.cast(terrain, position, rotation_rpy(roll, pitch, yaw))
-        scans.append(
-            Scan(points, i, roll=roll, pitch=pitch, yaw=yaw, position=position, index=i)
-        )
+        scans.append(Scan(points, i, roll=roll, pitch=pitch, yaw=yaw, position=position, index=i))
     return scans
 
 

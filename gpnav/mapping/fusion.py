@@ -10,7 +10,8 @@ centre), with variance s_c^2 / n, where s_c^2 is the spread of the cell's points
 mean shrunk towards the frame's pooled spread (a cell of one or two points says little about
 its own spread) and never below ``point_sigma_m^2``. The two are combined by their precisions::
 
-    var = 1 / (1 / (v + sigma_n^2) + n / s_c^2),   mean = var (mu / (v + sigma_n^2) + n zbar / s_c^2)
+    var = 1 / (1 / (v + sigma_n^2) + n / s_c^2)
+    mean = var (mu / (v + sigma_n^2) + n zbar / s_c^2)
 
 Where there are many points this is the binned mean, where there are none the GP; the variance
 is the predictive variance of the cell's height in both.

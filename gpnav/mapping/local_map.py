@@ -22,6 +22,7 @@ from gpnav.errors import InputError
 from gpnav.grid import GridGeometry
 
 LAYERS = ("elevation", "variance", "slope", "flatness", "step_height", "traversability")
+OPTIONAL_LAYERS = ("negative_obstacle",)  # 1 where a drop the sensor cannot see into lies
 
 
 @dataclass
@@ -77,7 +78,7 @@ class LocalMap:
         missing = [k for k in (*LAYERS, "origin", "resolution") if k not in data]
         if missing:
             raise InputError(f"not a gpnav map file (missing {', '.join(missing)})", path)
-        layers = {k: data[k] for k in LAYERS}
+        layers = {k: data[k] for k in (*LAYERS, *OPTIONAL_LAYERS) if k in data}
         shape = layers["elevation"].shape
         if len(shape) != 2 or any(v.shape != shape for v in layers.values()):
             raise InputError("not a gpnav map file (layers of different shapes)", path)

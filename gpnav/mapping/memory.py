@@ -4,7 +4,9 @@ A VLP-16 mounted 0.6-0.8 m up sees no ground within 2-3 m of the robot (its lowe
 15 deg down). On its own, a single scan therefore leaves the robot standing in a disc of high
 GP uncertainty, which the uncertainty mask turns untraversable. When poses are known, the levelled
 points of the last few scans, moved into the current levelled frame, are added in the cells the
-current scan leaves empty; where the current scan has points it alone is used.
+current scan leaves empty; where the current scan has points it alone is used. The negative
+obstacles of the last ``DROP_SCANS`` frames are remembered too (a pit that has come into the
+blind disc stays a pit until a scan sees its cells).
 """
 
 from __future__ import annotations
@@ -15,18 +17,45 @@ import numpy as np
 
 from gpnav.grid import GridGeometry, yaw_rotation
 
+DROP_SCANS = 12  # frames whose negative obstacles are remembered
+
 
 class PointMemory:
     """The levelled points of the last ``scans`` frames, kept in the fixed frame."""
 
     def __init__(self, scans: int) -> None:
         self._frames: deque[np.ndarray] = deque(maxlen=max(int(scans), 0))
+        # negative obstacles are kept longer: a pit seen 5 m ahead is in the blind disc scans later
+        self._drops: deque[np.ndarray] = deque(maxlen=DROP_SCANS if scans > 0 else 0)
 
     def __len__(self) -> int:
         return len(self._frames)
 
     def clear(self) -> None:
         self._frames.clear()
+        self._drops.clear()
+
+    def remember_drops(self, drops: np.ndarray, pose: np.ndarray, geometry: GridGeometry) -> None:
+        """Keep the centres of the negative-obstacle cells (H x W bool) of this frame, in the
+        fixed frame: a pit that has come into the blind disc stays a pit."""
+        if self._drops.maxlen == 0:
+            return
+        xs, ys = geometry.cell_centres()
+        centres = np.stack([xs[drops], ys[drops]], axis=1)
+        rotation = yaw_rotation(float(pose[5]))[:2, :2]
+        self._drops.append(centres @ rotation.T + np.asarray(pose[:2], dtype=np.float64))
+
+    def recall_drops(self, pose: np.ndarray, geometry: GridGeometry) -> np.ndarray:
+        """H x W bool: cells of this frame that the last frames called negative obstacles."""
+        mask = np.zeros(geometry.shape, dtype=bool)
+        if not self._drops:
+            return mask
+        rotation = yaw_rotation(float(pose[5]))[:2, :2]
+        past = (np.concatenate(list(self._drops)) - np.asarray(pose[:2], float)) @ rotation
+        past = past[geometry.contains(past)]
+        rc = geometry.world_to_cell(past)
+        mask[rc[:, 0], rc[:, 1]] = True
+        return mask
 
     def merge(self, points: np.ndarray, pose: np.ndarray, geometry: GridGeometry) -> np.ndarray:
         """Levelled points (n, 3) of the current scan plus remembered points in its empty cells.

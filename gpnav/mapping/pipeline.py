@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from gpnav import __version__
 from gpnav.atomic import write_json
@@ -59,6 +60,7 @@ def map_points(
     frame_index: int = 0,
     pose: np.ndarray | None = None,
     bound_m: np.ndarray | None = None,
+    known_drops: np.ndarray | None = None,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
@@ -69,8 +71,10 @@ def map_points(
     (``gpnav.mapping.fusion``); the variance layer is the predictive variance of the cell's
     height. ``bound_m`` (H x W, NaN where unknown) is the sight-line bound of
     ``gpnav.traversability.negative_obstacles``: unobserved cells are lowered to it, and those
-    that lie a step below the nearest observed ground are untraversable. Stage times (s) are in ``LocalMap.timings_s``. Raises ``FitError`` when the frame
-    cannot be fitted.
+    that lie a step below the nearest observed ground, or in a hole no beam reached, are
+    untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W bool, from
+    the last scans) that this scan does not observe. Stage times (s) are in
+    ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
     sgp, robot = cfg.sgp, cfg.robot
@@ -114,10 +118,26 @@ def map_points(
     t2 = time.perf_counter()
     drop = np.zeros(shape, dtype=bool)
     if bound_m is not None:
-        drop = negative_obstacles(elevation, observed, bound_m, robot.step_crit_m)
+        tilt = 0.0
+        if pose is not None and np.all(np.isfinite(pose[3:5])):
+            tilt = float(np.hypot(pose[3], pose[4]))
+        drop = negative_obstacles(
+            elevation,
+            observed,
+            bound_m,
+            geometry,
+            robot.step_crit_m,
+            cfg.lidar,
+            cfg.preprocess.max_range_m,
+            tilt,
+        )
         with np.errstate(invalid="ignore"):
             lower = ~observed & (elevation > bound_m)
         elevation = np.where(lower, bound_m, elevation)
+    if known_drops is not None:
+        drop |= known_drops & ~observed
+    if drop.any():  # a wheel within half a footprint of the edge is over it
+        drop = ndimage.binary_dilation(drop, iterations=max(robot.footprint_cells // 2, 1))
     flat = flatness(elevation, geometry.resolution_m, robot.footprint_cells)
     step = step_height(elevation, robot.footprint_cells)
     tau = traversability(slope, flat, step, np.sqrt(variance), robot)
@@ -132,6 +152,7 @@ def map_points(
             "flatness": flat,
             "step_height": step,
             "traversability": tau,
+            "negative_obstacle": drop.astype(np.float64),
         },
         stamp_ns=stamp_ns,
         frame_index=frame_index,
@@ -166,6 +187,9 @@ def map_scan(
     if memory is not None and scan.pose is not None:
         points = memory.merge(points, scan.pose, grid_geometry(cfg))
     bound = scan_sight_bound(scan, cfg) if cfg.preprocess.negative_obstacles else None
+    known = None
+    if memory is not None and scan.pose is not None:
+        known = memory.recall_drops(scan.pose, grid_geometry(cfg))
     t1 = time.perf_counter()
     local_map = map_points(
         points,
@@ -175,7 +199,10 @@ def map_scan(
         frame_index=scan.index,
         pose=scan.pose,
         bound_m=bound,
+        known_drops=known,
     )
+    if memory is not None and scan.pose is not None:
+        memory.remember_drops(local_map["negative_obstacle"] > 0, scan.pose, local_map.geometry)
     local_map.timings_s["preprocess"] = t1 - t0
     local_map.timings_s["total"] = time.perf_counter() - t0
     return local_map

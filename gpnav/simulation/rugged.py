@@ -8,9 +8,10 @@ noise in the Fourier domain; every random choice flows from ``seed``.
   into sharp crests (flanks well above 1 rad) over rolling ground.
 - ``dem_like_terrain``: a fractional Brownian surface with the power-law spectrum of surveyed
   elevation models (P(k) ~ k^-beta, beta = 2.4, the usual range for natural relief being 2-2.6),
-  features under 1.5 m tapered off as a survey's resolution does, valley-cut by a ridge term, with a surveyed-DEM-like 4 cm roughness of sub-metre features.
-- ``rough_drivable_terrain``: the same kind of ground kept drivable (slopes below ~15 deg, no
-  step above ~0.15 m over the Husky's footprint).
+  features under 1.5 m tapered off as a survey's resolution does, valley-cut by a ridge term,
+  with a surveyed-DEM-like 4 cm roughness of sub-metre features.
+- ``rough_drivable_terrain``: undulating, bumpy ground a Husky can drive (slopes up to about
+  28 deg at the steepest point, mostly well below).
 - ``pits_terrain``: gently rolling ground with pits 3-7 m deep, a ditch and a cliff (a drop of
   several metres across the area), the negative obstacles a LiDAR cannot see into.
 """
@@ -88,7 +89,7 @@ def dem_like_terrain(seed: int = 0, size_m: float = 40.0, resolution_m: float = 
 def rough_drivable_terrain(
     seed: int = 0, size_m: float = 30.0, resolution_m: float = 0.1
 ) -> Terrain:
-    """Rough ground a Husky can drive anywhere: undulations and bumps, slopes below ~15 deg."""
+    """Rough ground a Husky can drive: undulations and bumps, slopes mostly below 15 deg."""
     rng = np.random.default_rng(seed)
     g = _geometry(size_m, resolution_m)
     z = (

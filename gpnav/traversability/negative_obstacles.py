@@ -30,6 +30,7 @@ SECTORS = 720  # azimuth sectors of the bound (0.5 deg)
 _RING_TOLERANCE_RAD = np.deg2rad(0.25)
 _RING_MATCH_SHARE = 0.9  # share of returns on the ring pattern needed to trust missing beams
 _NO_RETURN_AZIMUTHS = 360  # azimuth bins in which a beam counts as missing (1 deg)
+_NEAR_FACTOR = 2.5  # returns within this many minimum ranges: something may hide inside it
 
 
 def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np.ndarray:
@@ -52,7 +53,12 @@ def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np
     abin = np.clip(abin, 0, _NO_RETURN_AZIMUTHS - 1)
     seen = np.zeros((lidar.beams, _NO_RETURN_AZIMUTHS), dtype=bool)
     seen[ring[on_pattern], abin[on_pattern]] = True
-    rings, bins = np.nonzero(~seen)
+    # A beam that met something inside the sensor's minimum range returns nothing either: where
+    # any return of an azimuth (or its neighbours) lies that close, its missing beams say nothing.
+    close = np.zeros(_NO_RETURN_AZIMUTHS, dtype=bool)
+    close[abin[np.linalg.norm(pts, axis=1) < _NEAR_FACTOR * lidar.min_range_m]] = True
+    close = close | np.roll(close, 1) | np.roll(close, -1)
+    rings, bins = np.nonzero(~seen & ~close[None, :])
     el = -half + rings * spacing
     az = -np.pi + (bins + 0.5) * (2 * np.pi / _NO_RETURN_AZIMUTHS)
     return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=1)
@@ -114,15 +120,38 @@ def negative_obstacles(
     elevation_m: np.ndarray,
     observed: np.ndarray,
     bound_m: np.ndarray,
+    geometry: GridGeometry,
     step_crit_m: float,
+    lidar: LidarConfig,
+    max_range_m: float,
+    tilt_rad: float = 0.0,
 ) -> np.ndarray:
-    """H x W bool: unobserved cells whose ground lies (by the sight-line bound) more than
-    ``step_crit_m`` below the elevation of the nearest observed cell."""
+    """H x W bool: the unobserved cells that hide a drop.
+
+    - *below the rim*: the sight-line bound lies more than ``step_crit_m`` below the elevation
+      of the nearest observed cell;
+    - *unseen holes*: beyond the blind disc (the lowest beam, tilted by ``tilt_rad``, meets
+      ground h below the sensor at h / tan(fov / 2 - tilt), h from the map's elevation) and
+      within ``max_range_m``, cells farther from every observed cell than the gap between two
+      rings on flat ground there (r^2 dtheta / h, plus a cell): ground there would have been hit
+      by some beam, so what lies there is lower than the sensor could see.
+    """
     from scipy import ndimage
 
     if not observed.any():
         return np.zeros(observed.shape, dtype=bool)
-    _, (rows, cols) = ndimage.distance_transform_edt(~observed, return_indices=True)
+    distance, (rows, cols) = ndimage.distance_transform_edt(~observed, return_indices=True)
     nearest = elevation_m[rows, cols]
     with np.errstate(invalid="ignore"):
-        return ~observed & np.isfinite(bound_m) & (nearest - bound_m > step_crit_m)
+        below_rim = np.isfinite(bound_m) & (nearest - bound_m > step_crit_m)
+    xs, ys = geometry.cell_centres()
+    r = np.hypot(xs, ys)
+    # the sensor's height above each cell's ground, as the map has it (a hole it does not know
+    # of keeps the surface it was drawn over, so a pit does not widen the blind disc)
+    h = np.maximum(-np.asarray(elevation_m, dtype=np.float64), 0.1)
+    half_fov = np.deg2rad(lidar.vertical_fov_deg) / 2
+    spacing = 2 * half_fov / max(lidar.beams - 1, 1)
+    blind = h / np.tan(max(half_fov - tilt_rad, 0.05)) + geometry.resolution_m
+    gap = 2.0 * 0.5 * r * r * spacing / h + geometry.resolution_m
+    holes = (r >= blind) & (r <= max_range_m) & (distance * geometry.resolution_m > gap)
+    return ~observed & (below_rim | holes)

@@ -15,7 +15,7 @@ from gpnav.evaluation.accuracy import (
 from gpnav.grid import GridGeometry, map_to_world_xy
 from gpnav.ingest.preprocess import preprocess
 from gpnav.ingest.sample import sample_terrain
-from gpnav.mapping.local_map import LAYERS, LocalMap
+from gpnav.mapping.local_map import LAYERS, OPTIONAL_LAYERS, LocalMap
 from gpnav.mapping.pipeline import map_points, map_scan
 from gpnav.mapping.sgp import SGPElevationMap
 from gpnav.simulation.terrain import Terrain
@@ -47,7 +47,7 @@ def test_sample_terrain_rmse_and_calibration(make_scan) -> None:
         assert elevation_rmse(local_map, terrain, cells) <= 0.05
         assert coverage_2sigma(local_map, terrain, cells) >= 0.90
     assert local_map.hyperparameters["warm"] is True
-    assert set(local_map.layers) == set(LAYERS)
+    assert set(local_map.layers) == {*LAYERS, *OPTIONAL_LAYERS}
     assert all(v.shape == (50, 50) for v in local_map.layers.values())
     assert set(local_map.timings_s) == {"preprocess", "fit", "predict", "traversability", "total"}
 

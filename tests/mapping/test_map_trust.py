@@ -1,0 +1,159 @@
+"""A map you can trust (issue 10), on real GPyTorch and the project's simulated VLP-16.
+
+Accuracy against a binned mean and a nearest-cell fill, 2-sigma coverage, a fit at the optimum
+of the collapsed bound, the standing start, and negative obstacles, on seeded terrains of each
+kind (ridged, DEM-like, rough drivable, pits and a cliff).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gpnav.config import GpnavConfig, merge
+from gpnav.evaluation.accuracy import true_elevation
+from gpnav.evaluation.map_accuracy import FrameAccuracy, frame_accuracy, scan_set
+from gpnav.ingest.preprocess import preprocess
+from gpnav.mapping.pipeline import grid_geometry, map_scan, scan_sight_bound
+from gpnav.mapping.sgp import SGPElevationMap
+from gpnav.simulation.rugged import (
+    dem_like_terrain,
+    pits_terrain,
+    ridged_terrain,
+    rough_drivable_terrain,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+CFG = merge(GpnavConfig(), {"robot": {"sensor_height_m": 0.8}})  # as the held-out scans
+
+
+@cache
+def _accuracy(kind: str) -> list[FrameAccuracy]:
+    terrain = {"ridged": ridged_terrain, "dem": dem_like_terrain}[kind](seed=5)
+    model = SGPElevationMap(CFG.sgp)
+    rows = []
+    for scan in scan_set(terrain, 3, seed=11, sensor_height_m=0.8):
+        local_map = map_scan(scan, CFG, model)
+        points = preprocess(scan, CFG.preprocess, CFG.grid)
+        rows.append(frame_accuracy(local_map, points, terrain))
+    return rows
+
+
+def _mean(rows: list[FrameAccuracy], name: str) -> float:
+    return float(np.mean([getattr(r, name) for r in rows]))
+
+
+@pytest.mark.parametrize("kind", ["ridged", "dem"])
+def test_observed_cells_at_least_as_good_as_the_binned_mean_and_covered(kind: str) -> None:
+    rows = _accuracy(kind)
+    assert _mean(rows, "gp_observed_m") <= _mean(rows, "binned_observed_m")
+    assert _mean(rows, "coverage_observed") >= 0.9
+
+
+@pytest.mark.parametrize("kind", ["ridged", "dem"])
+def test_unobserved_cells_beat_the_nearest_fill(kind: str) -> None:
+    rows = _accuracy(kind)
+    assert _mean(rows, "gp_unobserved_m") < _mean(rows, "nearest_unobserved_m")
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 target not met: see benchmarks/RESULTS.md")
+@pytest.mark.parametrize("kind", ["ridged", "dem"])
+def test_unobserved_cells_within_0_7_of_the_nearest_fill_and_covered(kind: str) -> None:
+    rows = _accuracy(kind)
+    assert _mean(rows, "gp_unobserved_m") <= 0.7 * _mean(rows, "nearest_unobserved_m")
+    assert _mean(rows, "coverage_unobserved") >= 0.9
+
+
+@pytest.mark.parametrize("make", [ridged_terrain, dem_like_terrain])
+def test_warm_fits_reach_the_bound_of_a_converged_fit(make) -> None:
+    terrain = make(seed=7)
+    model = SGPElevationMap(CFG.sgp)
+    converged_cfg = merge(
+        CFG.sgp, {"iterations": 500, "tolerance_grad": 1e-9, "tolerance_change": 1e-12}
+    )
+    for scan in scan_set(terrain, 3, seed=3, sensor_height_m=0.8):
+        points = preprocess(scan, CFG.preprocess, CFG.grid)
+        model.fit(points)
+        converged = SGPElevationMap(converged_cfg)
+        converged.fit(points)  # the same seeded subset and inducing inputs
+        best = converged.bound()
+        assert model.bound() >= best - 0.05 * abs(best)
+
+
+@pytest.mark.parametrize("make", [ridged_terrain, dem_like_terrain, pits_terrain])
+def test_sight_line_bound_never_cuts_the_true_ground(make) -> None:
+    terrain = make(seed=2)
+    for scan in scan_set(terrain, 2, seed=4, sensor_height_m=0.6, spread_m=4.0):
+        bound = scan_sight_bound(scan, CFG)
+        from gpnav.mapping.local_map import LocalMap
+
+        empty = LocalMap(grid_geometry(CFG), {}, pose=scan.pose)
+        truth = true_elevation(empty, terrain)
+        known = np.isfinite(bound)
+        # rays share 0.5 deg sectors: a ray may pass a few cm beside a cell centre
+        assert np.mean(bound[known] >= truth[known] - 0.05) >= 0.99
+
+
+def _pose_scan(terrain, x: float, y: float, yaw: float):
+    from gpnav.evaluation.map_accuracy import Lidar, rotation_rpy
+    from gpnav.ingest.scan import Scan
+
+    z = float(terrain.height(np.array(x), np.array(y))) + 0.6
+    position = np.array([x, y, z])
+    points, _ = Lidar().cast(terrain, position, rotation_rpy(0.0, 0.0, yaw))
+    return Scan(points, 0, roll=0.0, pitch=0.0, yaw=yaw, position=position, index=0)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 not met: some pit/cliff cells stay reachable")
+@pytest.mark.parametrize(("x", "y", "yaw"), [(-4.0, -1.5, -1.57), (7.2, 0.0, 0.0)])
+def test_pits_and_the_cliff_are_never_traversable(x: float, y: float, yaw: float) -> None:
+    terrain = pits_terrain(seed=0)  # a pit 3.5 m south of the first pose; the cliff at x = 9
+    cfg = GpnavConfig()
+    scan = _pose_scan(terrain, x, y, yaw)
+    local_map = map_scan(scan, cfg)
+    truth = true_elevation(local_map, terrain)
+    xs, ys = local_map.geometry.cell_centres()
+    near = np.hypot(xs, ys) <= 4.5
+    ground = -0.6
+    deep = near & (truth < ground - 1.0)
+    assert deep.sum() > 20
+    tau = local_map["traversability"]
+    # no deep cell is reachable from the robot over cells the planner would cross
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(tau < cfg.planner.tau_crit)
+    centre = tuple(s // 2 for s in tau.shape)
+    reachable = labels == labels[centre] if labels[centre] else np.zeros_like(deep)
+    assert not np.any(reachable & deep)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_drivable_ground_has_few_negative_obstacles(seed: int) -> None:
+    terrain = rough_drivable_terrain(seed)
+    scan = _pose_scan(terrain, 1.0, -2.0, 0.4)
+    local_map = map_scan(scan, GpnavConfig())
+    xs, ys = local_map.geometry.cell_centres()
+    near = np.hypot(xs, ys) <= 4.5
+    # measured 0-4 % on seeds 0-3 (shadows of dips near the range limit, widened by a footprint)
+    assert np.mean(local_map["negative_obstacle"][near] > 0) < 0.05
+
+
+def test_first_frame_of_a_bag_on_rough_ground_plans(tmp_path: Path) -> None:
+    from gpnav.ingest.writers import write_bag
+
+    terrain = rough_drivable_terrain(seed=3)
+    scans = scan_set(terrain, 2, seed=8, sensor_height_m=0.6, spread_m=3.0, tilt_rad=0.05)
+    bag = write_bag(tmp_path / "rough.bag", scans)
+    result = subprocess.run(
+        [sys.executable, "-m", "gpnav_cli", "plan", str(bag), "--frame", "0", "--goal", "4,0"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
