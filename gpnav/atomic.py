@@ -65,9 +65,12 @@ def _json_default(obj: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
-def write_json(path: str | Path, obj: Any) -> None:
-    """Write ``obj`` as indented JSON; numpy arrays and scalars become lists and numbers."""
-    write_text(path, json.dumps(obj, indent=2, default=_json_default) + "\n")
+def write_json(path: str | Path, obj: Any, indent: int | None = 2) -> None:
+    """Write ``obj`` as JSON (indented, or on one line with ``indent=None``); numpy arrays and
+    scalars become lists and numbers."""
+    separators = (",", ":") if indent is None else None
+    text = json.dumps(obj, indent=indent, separators=separators, default=_json_default)
+    write_text(path, text + "\n")
 
 
 def write_npz(path: str | Path, **arrays: Any) -> None:

@@ -175,6 +175,7 @@ def map_input(
     figures: bool = True,
     force: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    on_frame: Callable[[LocalMap], None] | None = None,
 ) -> MapRunResult:
     """Map every selected frame of the input at ``path`` into ``out_dir``.
 
@@ -183,7 +184,8 @@ def map_input(
     be mapped (no finite point, too few to fit) is recorded in the summary and the run goes on;
     ``InputError`` when no frame at all could be mapped, or when the input breaks mid-way
     (after the summary of what was done is written). ``progress(done, total)`` is
-    called after each frame.
+    called after each frame; ``on_frame(local_map)`` after each frame written (e.g. to plan on
+    it while the input is read: ``gpnav plan --frames``).
     """
     from gpnav.ingest.sources import open_source
 
@@ -237,6 +239,8 @@ def map_input(
                         _write_panel(local_map, frame_path(out_dir, scan.index, ".png"))
                     per_frame.append(local_map.timings_s)
                     result.written.append(scan.index)
+                    if on_frame is not None:
+                        on_frame(local_map)
                 done += 1
                 if progress is not None:
                     progress(done, len(selection))

@@ -37,13 +37,14 @@ class PlanRun:
     plan_json: Path
 
 
-def _is_map_folder(path: Path) -> bool:
+def is_map_folder(path: Path) -> bool:
+    """True for a folder of `gpnav map` (``frames/`` beside ``summary.json``)."""
     return (path / "frames").is_dir() and (path / "summary.json").is_file()
 
 
 def newest_map_folder(reports: Path = REPORTS) -> Path:
     """The map folder under ``reports`` whose summary.json was written last."""
-    folders = [p for p in reports.glob("*") if p.is_dir() and _is_map_folder(p)]
+    folders = [p for p in reports.glob("*") if p.is_dir() and is_map_folder(p)]
     if not folders:
         raise InputError("no map folder (with frames/ and summary.json) found; give INPUT", reports)
     return max(folders, key=lambda p: ((p / "summary.json").stat().st_mtime_ns, p.name))
@@ -65,7 +66,7 @@ def _map_folder_frame(folder: Path, frame: int | None) -> Path:
     return frames[-1]
 
 
-def _npz_kind(path: Path) -> str:
+def npz_kind(path: Path) -> str:
     """'map', 'scan' or 'unknown' by the arrays an NPZ holds."""
     try:
         with np.load(path, allow_pickle=False) as npz:
@@ -106,11 +107,11 @@ def load_input_map(
     path = Path(path)
     if not path.exists():
         raise InputError("no such file or folder", path)
-    if path.is_dir() and _is_map_folder(path):
+    if path.is_dir() and is_map_folder(path):
         file = _map_folder_frame(path, frame)
         return LocalMap.load(file), str(file), _strip_map_prefix(path.name)
-    if path.is_file() and path.suffix.lower() == ".npz" and _npz_kind(path) != "scan":
-        if path.parent.name == "frames" and _is_map_folder(path.parent.parent):
+    if path.is_file() and path.suffix.lower() == ".npz" and npz_kind(path) != "scan":
+        if path.parent.name == "frames" and is_map_folder(path.parent.parent):
             name = f"{_strip_map_prefix(path.parent.parent.name)}-{path.stem}"
         else:
             name = path.stem

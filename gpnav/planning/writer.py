@@ -1,5 +1,6 @@
-"""Writes a plan: ``plan.json`` (waypoints in the goal's frame, nodes, status, configuration,
-gpnav version) and ``plan.png`` (the planning figure), both atomically."""
+"""Writes a plan: ``plan.json`` (waypoints in the goal's frame, nodes, the tree, status,
+configuration, gpnav version) and ``plan.png`` (the planning figure), both atomically; reads one
+back into a ``PlanResult`` (map frame) for figures drawn later."""
 
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ from gpnav.errors import InputError
 from gpnav.grid import map_to_world_xy, world_to_map_xy
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.rrt_star import PlanResult
+
+TREE_DECIMALS = 3  # tree nodes are stored to the millimetre: they are for drawing
 
 
 def _world_pose(local_map: LocalMap, frame: str) -> np.ndarray | None:
@@ -39,6 +42,16 @@ def map_points_to_frame(points: np.ndarray, local_map: LocalMap, frame: str) -> 
     return np.column_stack([xy, points[:, 2] + pose[2]])
 
 
+def frame_points_to_map(points: Any, local_map: LocalMap, frame: str) -> np.ndarray:
+    """Inverse of ``map_points_to_frame``: (N, 3) points given in ``frame`` into the map frame."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    pose = _world_pose(local_map, frame)
+    if pose is None:
+        return points
+    xy = world_to_map_xy(points[:, :2], pose)
+    return np.column_stack([xy, points[:, 2] - pose[2]])
+
+
 def goal_to_map(goal_xy: tuple[float, float], local_map: LocalMap, frame: str) -> np.ndarray:
     """The goal (x, y) given in ``frame`` as map-frame (x, y)."""
     goal = np.asarray(goal_xy, dtype=float)
@@ -57,8 +70,11 @@ def plan_document(
     frame: str = "world",
     config: dict[str, Any] | None = None,
     source: str | None = None,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The content of ``plan.json``: every point in ``frame`` (the goal's frame)."""
+    """The content of ``plan.json``: every point in ``frame`` (the goal's frame); the tree as
+    ``tree_nodes`` (N, 3, to the mm) and ``tree_parents`` (N, -1 for the root); ``extra``
+    fields are added at the end."""
 
     def conv(points: np.ndarray) -> list[list[float]]:
         return map_points_to_frame(points, local_map, frame).tolist()
@@ -78,12 +94,49 @@ def plan_document(
         "max_traversability": _finite_or_none(result.max_traversability),
         "time_s": result.time_s,
         "seed": result.seed,
+        "tree_nodes": np.round(
+            map_points_to_frame(result.nodes, local_map, frame), TREE_DECIMALS
+        ).tolist(),
+        "tree_parents": np.asarray(result.parents, dtype=int).tolist(),
         "map_frame_index": local_map.frame_index,
+        "stamp_ns": int(local_map.stamp_ns),
         "map_pose": None if local_map.pose is None else np.asarray(local_map.pose).tolist(),
         "source": source,
         "config": config or {},
         "gpnav_version": __version__,
+        **(extra or {}),
     }
+
+
+def plan_result_from_document(doc: dict[str, Any], local_map: LocalMap) -> PlanResult:
+    """The ``PlanResult`` (map frame) a plan document describes, for drawing it again: the tree
+    as stored (to the mm), no edge parents. ``InputError`` when the document is not one."""
+    try:
+        frame = str(doc["frame"])
+
+        def pts(key: str) -> np.ndarray:
+            return frame_points_to_map(doc.get(key) or [], local_map, frame)
+
+        subgoal = doc.get("subgoal")
+        cost, max_tau = doc.get("cost"), doc.get("max_traversability")
+        return PlanResult(
+            status=str(doc["status"]),
+            waypoints=pts("waypoints"),
+            goal_reached=bool(doc["goal_reached"]),
+            subgoal=None if subgoal is None else frame_points_to_map(subgoal, local_map, frame)[0],
+            frontier_nodes=pts("frontier_nodes"),
+            edge_nodes=pts("edge_nodes"),
+            nodes=pts("tree_nodes"),
+            parents=np.asarray(doc.get("tree_parents") or [], dtype=np.int64),
+            iterations=int(doc["iterations"]),
+            tree_size=int(doc["tree_size"]),
+            cost=math.inf if cost is None else float(cost),
+            max_traversability=math.nan if max_tau is None else float(max_tau),
+            time_s=float(doc["time_s"]),
+            seed=int(doc["seed"]),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"not a gpnav plan document ({type(exc).__name__}: {exc})") from exc
 
 
 def write_plan(
@@ -94,14 +147,22 @@ def write_plan(
     frame: str = "world",
     config: dict[str, Any] | None = None,
     source: str | None = None,
+    *,
+    name: str = "plan",
+    figure: bool = True,
+    extra: dict[str, Any] | None = None,
+    compact: bool = False,
 ) -> Path:
-    """Write ``out_dir/plan.json`` and ``out_dir/plan.png``; ``goal_xy`` is in ``frame``.
+    """Write ``out_dir/NAME.json`` and, with ``figure``, ``out_dir/NAME.png``; ``goal_xy`` is in
+    ``frame``. ``compact`` writes the JSON on one line (per-frame plans: the tree is long).
     Returns the JSON's path."""
     out_dir = Path(out_dir)
-    from gpnav.reporting.plan_figure import write_plan_figure
+    doc = plan_document(result, local_map, goal_xy, frame, config, source, extra)
+    if figure:
+        from gpnav.reporting.plan_figure import write_plan_figure
 
-    doc = plan_document(result, local_map, goal_xy, frame, config, source)
-    goal_map = goal_to_map(goal_xy, local_map, frame)
-    write_plan_figure(out_dir / "plan.png", local_map, result, tuple(goal_map))
-    write_json(out_dir / "plan.json", doc)
-    return out_dir / "plan.json"
+        goal_map = goal_to_map(goal_xy, local_map, frame)
+        write_plan_figure(out_dir / f"{name}.png", local_map, result, tuple(goal_map))
+    path = out_dir / f"{name}.json"
+    write_json(path, doc, indent=None if compact else 2)
+    return path
