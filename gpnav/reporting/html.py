@@ -1,7 +1,8 @@
 """HTML and Markdown renderings of a report's sections.
 
 The HTML is one self-contained file: figures are embedded as ``data:image/png;base64`` images and
-the style sheet is inline, so it opens offline. The Markdown links the PNGs in ``figures/``.
+the style sheet is inline, so it opens offline (the flip-book is an embedded GIF). The Markdown
+links the images in ``figures/``.
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ def _run_rows(runs: RunSet) -> list[tuple[str, str, str, str]]:
         rows.append((str(t.path), "trial", what, str(t.summary.get("gpnav_version", "?"))))
     for m in runs.maps:
         what = f"{len(m.frame_paths)} frame(s) from {m.summary.get('input', '?')}"
+        if m.plan_paths:
+            what += f", {len(m.plan_paths)} per-frame plan(s)"
         rows.append((str(m.path), "map", what, str(m.summary.get("gpnav_version", "?"))))
     for p in runs.plans:
         what = f"status {p.plan.get('status', '?')}"
@@ -85,9 +88,10 @@ def render_html(sections: list[Section], runs: RunSet, paths: list[Path]) -> str
         for f in s.figures:
             data = base64.b64encode(f.png).decode("ascii")
             parts.append(
-                f"<figure><img alt='{html.escape(f.title)}' src='data:image/png;base64,{data}'>"
+                f"<figure><img alt='{html.escape(f.title)}' "
+                f"src='data:image/{f.suffix};base64,{data}'>"
                 f"<figcaption><b>{html.escape(f.title)}.</b> {html.escape(f.caption)} "
-                f"Files: <code>figures/{f.name}.png|.pdf</code></figcaption></figure>"
+                f"Files: <code>figures/{f.name}.{f.files}</code></figcaption></figure>"
             )
         if s.notes:
             items = "".join(f"<li>{html.escape(n)}</li>" for n in s.notes)
@@ -112,7 +116,8 @@ def render_markdown(sections: list[Section], runs: RunSet, paths: list[Path]) ->
         for t in s.tables:
             lines += [f"### {t.title}", "", to_markdown(t), t.caption, ""]
         for f in s.figures:
-            lines += [f"![{f.title}](figures/{f.name}.png)", "", f"*{f.title}.* {f.caption}", ""]
+            image = f"![{f.title}](figures/{f.name}.{f.suffix})"
+            lines += [image, "", f"*{f.title}.* {f.caption}", ""]
         if s.notes:
             lines += ["Skipped:", ""] + [f"- {n}" for n in s.notes] + [""]
     return "\n".join(lines) + "\n"

@@ -34,17 +34,21 @@ from gpnav.reporting.tables import Table, method_comparison, table_one, write_ta
 from gpnav.simulation.terrain import Terrain
 
 DPI = 130
-SECTION_ORDER = ("Tables", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5", "Time")  # the paper's order
+# the paper's order, with the per-frame plans after the map frame
+SECTION_ORDER = ("Tables", "Fig. 2", "Fig. 3", "Plans along", "Fig. 4", "Fig. 5", "Time")
 
 
 @dataclass
 class FigureItem:
-    """A rendered figure: file stem, caption and the PNG bytes embedded in the HTML."""
+    """A rendered figure: file stem, caption and the image bytes embedded in the HTML (a PNG,
+    or another ``suffix``: the flip-book's GIF)."""
 
     name: str
     title: str
     caption: str
     png: bytes
+    suffix: str = "png"
+    files: str = "png|.pdf"  # the files written, as the HTML names them: figures/NAME.<files>
 
 
 @dataclass
@@ -102,6 +106,15 @@ class ReportBuilder:
         write_with(pdf_path, lambda tmp: fig.savefig(tmp, format="pdf"))
         self.figure_paths += [png_path, pdf_path]
         section.figures.append(FigureItem(name, title, caption, png))
+
+    def add_image(
+        self, section: Section, data: bytes, name: str, title: str, caption: str, suffix: str
+    ) -> None:
+        """Save ready-made image bytes as figures/NAME.SUFFIX and add them to ``section``."""
+        path = self.out_dir / "figures" / f"{name}.{suffix}"
+        write_bytes(path, data)
+        self.figure_paths.append(path)
+        section.figures.append(FigureItem(name, title, caption, data, suffix, suffix))
 
     def add_table(self, section: Section, table: Table) -> None:
         self.table_paths += write_table(table, self.out_dir / "tables")
@@ -366,6 +379,10 @@ def build_report(
     from gpnav.reporting.frame_figure import frame_section
 
     frame_section(b, runs, frame, terrain_override)
+    step("per-frame plans")
+    from gpnav.reporting.flipbook import flipbook_section
+
+    flipbook_section(b, runs)
     step("stage times")
     _stage_section(b, runs)
     step("HTML and Markdown")

@@ -3,7 +3,8 @@
 A folder is recognised by what it holds:
 
 - trial run: ``trials.csv`` (one row a trial), optional ``summary.json`` and ``trajectories/``;
-- map run: ``summary.json`` beside a ``frames/`` folder of ``frame_NNNNNN.npz``;
+- map run: ``summary.json`` beside a ``frames/`` folder of ``frame_NNNNNN.npz`` (and, after
+  `gpnav plan --frames`, ``plans/frame_NNNNNN.json`` and ``plans/summary.json``);
 - plan run: ``plan.json``.
 
 Anything else is no gpnav run and raises ``InputError``. Reading is tolerant of missing optional
@@ -73,11 +74,14 @@ class TrialRun:
 
 @dataclass
 class MapRun:
-    """A ``gpnav map`` folder: its summary and its frame files in frame order."""
+    """A ``gpnav map`` folder: its summary, its frame files in frame order and its per-frame
+    plans (``plans/frame_NNNNNN.json``, with ``plans/summary.json``) when it has them."""
 
     path: Path
     summary: dict[str, Any]
     frame_paths: list[Path]
+    plan_paths: list[Path] = field(default_factory=list)
+    plan_summary: dict[str, Any] | None = None
 
 
 @dataclass
@@ -135,7 +139,14 @@ def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
         return TrialRun(path, read_trials_csv(trials_csv), summary, trajectories)
     frames = path / "frames"
     if (path / "summary.json").is_file() and frames.is_dir():
-        return MapRun(path, _read_json(path / "summary.json"), sorted(frames.glob("frame_*.npz")))
+        plans = path / "plans"
+        return MapRun(
+            path,
+            _read_json(path / "summary.json"),
+            sorted(frames.glob("frame_*.npz")),
+            sorted(plans.glob("frame_*.json")),
+            _read_json(plans / "summary.json") if (plans / "summary.json").is_file() else None,
+        )
     if (path / "plan.json").is_file():
         return PlanRun(path, _read_json(path / "plan.json"))
     raise InputError(
