@@ -132,6 +132,9 @@ def draw_outcomes(ax_outcome: Any, ax_time: Any, rows: list[dict[str, Any]]) -> 
         if pairs:
             x, t = np.array(pairs, dtype=float).T
             ax_time.plot(x, t * 1e3, style, markersize=3, linewidth=1, label=label)
+    from matplotlib.ticker import MaxNLocator
+
+    ax_time.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_time.set_xlabel("frame")
     ax_time.set_ylabel("time (ms)")
     ax_time.set_title("Time per frame")

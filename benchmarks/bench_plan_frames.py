@@ -1,0 +1,131 @@
+"""Map + plan every frame of a 100-frame posed bag: `gpnav plan BAG --frames ::` in one pass.
+
+A VLP-16-like LiDAR (16 beams x 1875 azimuths) drives 35 m over the rough bowl of
+``bench_map.py``, turning as it goes; its scans, Imu and Odometry are written as a ROS1 bag.
+Then, side by side on the same bag:
+
+- one pass: ``plan_frames(bag)``: read the bag once, map each frame and plan on it right away;
+- two passes: ``map_input(bag)`` (as `gpnav map`), then ``plan_frames(map folder)``;
+- resume: ``plan_frames(bag)`` again into the one-pass folder (nothing left to do).
+
+A warm-up maps two frames first (imports, first calls). The goal is fixed in the world, 10 m
+past the end of the drive. Per-frame times are the pipeline's own (map:
+``LocalMap.timings_s['total']``, plan: ``PlanResult.time_s``); wall times
+include reading the bag and writing every file. Run:
+
+    OMP_NUM_THREADS=1 python benchmarks/bench_plan_frames.py [--frames 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_map import rough_bowl  # noqa: E402
+
+from gpnav.config import GpnavConfig  # noqa: E402
+from gpnav.grid import GridGeometry  # noqa: E402
+from gpnav.ingest.scan import Scan  # noqa: E402
+from gpnav.ingest.writers import write_bag  # noqa: E402
+from gpnav.mapping.pipeline import map_input  # noqa: E402
+from gpnav.planning.sequence import plan_frames  # noqa: E402
+from gpnav.simulation.lidar import Lidar, rotation_rpy  # noqa: E402
+from gpnav.simulation.terrain import Terrain  # noqa: E402
+
+STAMP0_NS = 1_700_000_000_000_000_000
+
+
+def drive(count: int) -> tuple[list[Scan], np.ndarray]:
+    """``count`` posed scans along a gently turning 35 m drive, and a goal past its end."""
+    terrain = Terrain.from_function(rough_bowl, GridGeometry.centred(200.0, 200.0, 0.25), "bowl")
+    lidar = Lidar()
+    scans = []
+    s = np.linspace(0.0, 35.0, count)
+    x, y = s - 15.0, 4.0 * np.sin(s / 8.0)
+    yaw = np.arctan2(np.gradient(y), np.gradient(x))
+    for i in range(count):
+        roll, pitch = 0.04 * np.sin(i), -0.05 + 0.03 * np.cos(i)
+        position = np.array(
+            [x[i], y[i], float(terrain.height(x[i : i + 1], y[i : i + 1])[0]) + 0.6]
+        )
+        points, _ = lidar.cast(terrain, position, rotation_rpy(roll, pitch, yaw[i]))
+        scans.append(
+            Scan(
+                points.astype(np.float32).astype(np.float64),
+                STAMP0_NS + i * 100_000_000,
+                roll=roll,
+                pitch=pitch,
+                yaw=float(yaw[i]),
+                position=position,
+                index=i,
+            )
+        )
+    heading = np.array([np.cos(yaw[-1]), np.sin(yaw[-1])])
+    return scans, np.array([x[-1], y[-1]]) + 10.0 * heading
+
+
+def row(name: str, stats: dict[str, float]) -> str:
+    return f"| {name} | {stats['median_s'] * 1e3:.1f} | {stats['p95_s'] * 1e3:.1f} |"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=100)
+    args = parser.parse_args()
+    cfg = GpnavConfig()
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        scans, goal = drive(args.frames)
+        bag = write_bag(Path(tmp) / "drive.bag", scans)
+        print(
+            f"{args.frames} scans cast and written in {time.perf_counter() - t0:.1f} s; goal {goal}"
+        )
+
+        map_input(
+            bag, Path(tmp) / "warm-up", cfg, frames=range(0, 2), figures=False
+        )  # imports, JIT
+
+        t0 = time.perf_counter()
+        one = plan_frames(bag, tuple(goal), cfg, out_dir=Path(tmp) / "one")
+        wall_one = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        map_input(bag, Path(tmp) / "two", cfg, figures=False)
+        t1 = time.perf_counter()
+        two = plan_frames(Path(tmp) / "two", tuple(goal), cfg)
+        wall_two, wall_two_map = time.perf_counter() - t0, t1 - t0
+
+        t0 = time.perf_counter()
+        again = plan_frames(bag, tuple(goal), cfg, out_dir=Path(tmp) / "one")
+        wall_again = time.perf_counter() - t0
+
+    n = args.frames
+    outcomes: dict[str, int] = {}
+    for f in one.frames:
+        outcomes[f.outcome] = outcomes.get(f.outcome, 0) + 1
+    print(f"\noutcomes (one pass): {outcomes}; no path in frames {one.no_path}")
+    same = [
+        a.outcome == b.outcome and a.tree_size == b.tree_size
+        for a, b in zip(one.frames, two.frames, strict=True)
+    ]
+    print(f"two-pass plans with the same outcome and tree size: {sum(same)}/{n}")
+    print("\n| per frame (one pass) | median ms | p95 ms |\n| --- | --- | --- |")
+    for name, label in (("map", "map"), ("plan", "plan"), ("map_plus_plan", "map + plan")):
+        print(row(label, one.times_s[name]))
+    print("\n| run | wall s | per frame ms |\n| --- | --- | --- |")
+    print(f"| one pass: map + plan | {wall_one:.1f} | {wall_one / n * 1e3:.0f} |")
+    print(f"| two passes: map, then plan | {wall_two:.1f} | {wall_two / n * 1e3:.0f} |")
+    print(f"| (of which the map pass) | {wall_two_map:.1f} | {wall_two_map / n * 1e3:.0f} |")
+    print(f"| resume, nothing left | {wall_again:.1f} | {wall_again / n * 1e3:.0f} |")
+    print(f"\nresume wrote {len(again.written)} plans, kept {len(again.skipped)}")
+
+
+if __name__ == "__main__":
+    main()
