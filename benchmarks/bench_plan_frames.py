@@ -1,7 +1,8 @@
 """Map + plan every frame of a 100-frame posed bag: `gpnav plan BAG --frames ::` in one pass.
 
-A VLP-16-like LiDAR (16 beams x 1875 azimuths) drives 35 m over the rough bowl of
-``bench_map.py``, turning as it goes; its scans, Imu and Odometry are written as a ROS1 bag.
+A VLP-16-like LiDAR (16 beams x 1875 azimuths, cast to 8 m) drives 35 m over the sample
+terrain's hills (``gpnav.ingest.sample.sample_height``, extended to 60 m x 60 m), turning as it
+goes; its scans, Imu and Odometry are written as a ROS1 bag.
 Then, side by side on the same bag:
 
 - one pass: ``plan_frames(bag)``: read the bag once, map each frame and plan on it right away;
@@ -19,36 +20,32 @@ include reading the bag and writing every file. Run:
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from bench_map import rough_bowl  # noqa: E402
-
-from gpnav.config import GpnavConfig  # noqa: E402
-from gpnav.grid import GridGeometry  # noqa: E402
-from gpnav.ingest.scan import Scan  # noqa: E402
-from gpnav.ingest.writers import write_bag  # noqa: E402
-from gpnav.mapping.pipeline import map_input  # noqa: E402
-from gpnav.planning.sequence import plan_frames  # noqa: E402
-from gpnav.simulation.lidar import Lidar, rotation_rpy  # noqa: E402
-from gpnav.simulation.terrain import Terrain  # noqa: E402
+from gpnav.config import GpnavConfig, LidarConfig
+from gpnav.grid import GridGeometry
+from gpnav.ingest.sample import sample_height
+from gpnav.ingest.scan import Scan
+from gpnav.ingest.writers import write_bag
+from gpnav.mapping.pipeline import map_input
+from gpnav.planning.sequence import plan_frames
+from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.terrain import Terrain
 
 STAMP0_NS = 1_700_000_000_000_000_000
 
 
 def drive(count: int) -> tuple[list[Scan], np.ndarray]:
     """``count`` posed scans along a gently turning 35 m drive, and a goal past its end."""
-    terrain = Terrain.from_function(rough_bowl, GridGeometry.centred(200.0, 200.0, 0.25), "bowl")
-    lidar = Lidar()
+    terrain = Terrain.from_function(sample_height, GridGeometry.centred(60.0, 60.0, 0.1), "hills")
+    lidar = Lidar(LidarConfig(max_range_m=8.0))
     scans = []
     s = np.linspace(0.0, 35.0, count)
-    x, y = s - 15.0, 4.0 * np.sin(s / 8.0)
+    x, y = s - 17.0, 4.0 * np.sin(s / 8.0)
     yaw = np.arctan2(np.gradient(y), np.gradient(x))
     for i in range(count):
         roll, pitch = 0.04 * np.sin(i), -0.05 + 0.03 * np.cos(i)

@@ -26,6 +26,7 @@ def _imported(modules: str, watch: tuple[str, ...]) -> list[str]:
         "gpnav.mapping.sgp",
         "gpnav.traversability.features",
         "gpnav.planning.rrt_star",
+        "gpnav.planning.sequence",
         "gpnav.control.diff_drive",
     ],
 )

@@ -149,7 +149,7 @@ class _Planner:
         self.plans_dir = plans_dir
         self.goal = [float(goal_xy[0]), float(goal_xy[1])]
         self.cfg = cfg
-        self.config = to_dict(cfg)
+        self.config = json.loads(json.dumps(to_dict(cfg)))  # as a plan file holds it
         self.seed = int(cfg.planner.seed if seed is None else seed)
         self.figures = figures
         self.force = force

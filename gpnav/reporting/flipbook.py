@@ -85,7 +85,9 @@ def flipbook_gif(run: MapRun, docs: list[dict[str, Any]], at_most: int = MAX_FRA
         images.append(_frame_image(local_map, doc, f"frame {index}: {status}"))
     if not images:
         raise InputError("no plan to draw", run.path)
-    palette = [im.convert("P", palette=1, colors=255) for im in images]  # 1 = adaptive
+    from PIL import Image
+
+    palette = [im.convert("P", palette=Image.Palette.ADAPTIVE, colors=255) for im in images]
     buf = io.BytesIO()
     palette[0].save(
         buf,
