@@ -186,3 +186,16 @@ def test_frames_of_one_map_file_exits_2(tmp_path) -> None:
     file = tmp_path / "m" / "frames" / "frame_000001.npz"
     res = runner.invoke(app, ["plan", str(file), "--goal", "1,1", "--frames", "0:2"])
     assert res.exit_code == 2 and "needs a map folder or a scan input" in res.output
+
+
+def test_a_changed_configuration_refuses_unless_force(tmp_path) -> None:
+    folder = tmp_path / "m"
+    write_map_folder(folder, boxed=set(), n=2)
+    args = ["plan", str(folder), "--goal", "2,1", "--frames", "0:2"]
+    assert runner.invoke(app, [*args, "--iterations", "300"]).exit_code == 0
+    res = runner.invoke(app, [*args, "--iterations", "400"])
+    assert res.exit_code == 2 and "different configuration" in res.output
+    assert runner.invoke(app, [*args, "--iterations", "400", "--force"]).exit_code == 0
+    for k in range(2):
+        doc = json.loads((folder / "plans" / f"frame_{k:06d}.json").read_text())
+        assert doc["iterations"] == 400 and doc["config"]["planner"]["iterations"] == 400
