@@ -1,0 +1,365 @@
+"""``gpnav export``: map, mosaic, plan and trial folders into one ROS2 MCAP bag (rosbags).
+
+What a folder holds decides what is written (a folder may hold several):
+
+- ``frames/frame_NNNNNN.npz`` (``gpnav map``): per frame, at its stamp, ``grid_map`` (GridMap,
+  all six layers by name), ``grid`` (foxglove Grid, the same layers as FLOAT32 fields) and
+  ``traversability`` (OccupancyGrid), in the map frame; with a pose, ``/tf`` world -> map frame
+  (the levelled sensor frame: position and yaw) -> sensor (roll and pitch);
+- ``mosaic.npz`` (``gpnav mosaic``): the same three messages in the world frame;
+- ``plan.json`` (``gpnav plan``) and ``plans/frame_NNNNNN.json`` (per-frame plans): ``plan``
+  (Path through the waypoints, in the plan's frame) at its map frame's stamp;
+- ``trajectories/trial_NNN.npz`` (``gpnav trial``): ``trial_NNN/odometry`` (Odometry, the
+  robot's pose and measured velocity at the control rate), ``/tf`` world -> robot, and
+  ``trial_NNN/plan`` per plan at its time (trial time, from 0 s).
+
+Topics are ``/gpnav/<folder name>/...``. Frame ids: the world frame (``world_frame``), the map
+frame (``frame_id``), ``sensor`` and ``trial_NNN/base_link``; when several folders are
+exported together every frame id but the world's is prefixed with ``<folder name>/`` so their
+transforms do not clash. The bag folder (``metadata.yaml`` + one ``.mcap``) is written beside
+its target and moved into place when complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import tempfile
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gpnav.config import RobotProfile
+from gpnav.errors import InputError, OutputError
+from gpnav.export import messages as M
+from gpnav.grid import GridGeometry
+from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.mosaic import Mosaic
+
+NS_PER_S = 1_000_000_000
+Item = tuple[int, str, str, Any]  # (stamp_ns, topic, msgtype, message)
+
+
+@dataclass
+class ExportResult:
+    """What ``export_bag`` wrote: the bag folder, its MCAP file, messages per topic."""
+
+    out_dir: Path
+    mcap: Path
+    topics: dict[str, int] = field(default_factory=dict)
+    runs: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def message_count(self) -> int:
+        return sum(self.topics.values())
+
+
+def ros_name(text: str) -> str:
+    """``text`` as a valid ROS name token: letters, digits and underscores, not digit-first."""
+    name = re.sub(r"[^A-Za-z0-9_]", "_", text).strip("_") or "run"
+    return f"r{name}" if name[0].isdigit() else name
+
+
+@dataclass
+class _Frames:
+    """The frame ids of one exported folder."""
+
+    world: str
+    prefix: str
+    map_id: str
+
+    @property
+    def map(self) -> str:
+        return self.prefix + self.map_id
+
+    @property
+    def sensor(self) -> str:
+        return self.prefix + "sensor"
+
+    def robot(self, trial: int) -> str:
+        return f"{self.prefix}trial_{trial:03d}/base_link"
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"unreadable JSON ({type(exc).__name__})", path) from exc
+    if not isinstance(data, dict):
+        raise InputError("expected a JSON object", path)
+    return data
+
+
+def _waypoints(doc: dict[str, Any], path: Path) -> np.ndarray:
+    try:
+        points = np.asarray(doc.get("waypoints") or [], dtype=np.float64).reshape(-1, 3)
+    except (TypeError, ValueError) as exc:
+        raise InputError("waypoints are not a list of (x, y, z)", path) from exc
+    if not np.isfinite(points).all():
+        raise InputError("waypoints are not finite", path)
+    return points
+
+
+def _sigma_crit(local_map: LocalMap) -> float:
+    robot = local_map.config.get("robot", {}) if isinstance(local_map.config, dict) else {}
+    return float(robot.get("sigma_crit_m", RobotProfile().sigma_crit_m))
+
+
+class _Exporter:
+    """Turns folders into time-stamped messages (``Item``s)."""
+
+    def __init__(self, store: Any, world_frame: str, frame_id: str) -> None:
+        self.build = M.Messages(store)
+        self.world_frame = world_frame
+        self.frame_id = frame_id
+        self.notes: list[str] = []
+
+    def map_tf(self, stamp_ns: int, pose: np.ndarray, frames: _Frames) -> Any:
+        """world -> map frame (position, yaw) -> sensor (roll, pitch)."""
+        b = self.build
+        x, y, z, roll, pitch, yaw = (float(v) for v in pose)
+        return b.tf(
+            [
+                b.transform(
+                    stamp_ns, frames.world, frames.map, (x, y, z), M.quaternion_rpy(0.0, 0.0, yaw)
+                ),
+                b.transform(
+                    stamp_ns, frames.map, frames.sensor, (0, 0, 0), M.quaternion_rpy(roll, pitch, 0)
+                ),
+            ]
+        )
+
+    def layers(
+        self,
+        topic: str,
+        layers: dict[str, np.ndarray],
+        geometry: GridGeometry,
+        occupancy: np.ndarray,
+        stamp_ns: int,
+        frame_id: str,
+    ) -> Iterator[Item]:
+        b = self.build
+        yield (
+            stamp_ns,
+            f"{topic}/grid_map",
+            M.GRID_MAP,
+            b.grid_map(layers, geometry, stamp_ns, frame_id),
+        )
+        yield (
+            stamp_ns,
+            f"{topic}/grid",
+            M.FOXGLOVE_GRID,
+            b.foxglove_grid(layers, geometry, stamp_ns, frame_id),
+        )
+        yield (
+            stamp_ns,
+            f"{topic}/traversability",
+            M.OCCUPANCY_GRID,
+            b.occupancy_grid(occupancy, geometry, stamp_ns, frame_id),
+        )
+
+    def frame(self, path: Path, topic: str, frames: _Frames) -> Iterator[Item]:
+        m = LocalMap.load(path)
+        masked = m.sigma > _sigma_crit(m)
+        occupancy = M.occupancy_values(m["traversability"], masked)
+        yield from self.layers(topic, m.layers, m.geometry, occupancy, m.stamp_ns, frames.map)
+        if m.pose is not None:
+            yield m.stamp_ns, "/tf", M.TF, self.map_tf(m.stamp_ns, m.pose, frames)
+
+    def mosaic(self, path: Path, topic: str, frames: _Frames) -> Iterator[Item]:
+        mosaic = Mosaic.load(path)
+        masked = ~(mosaic.count > 0) | (mosaic.sigma > mosaic.sigma_crit_m)
+        occupancy = M.occupancy_values(mosaic["traversability"], masked)
+        yield from self.layers(
+            topic, mosaic.layers, mosaic.geometry, occupancy, mosaic.stamp_ns, frames.world
+        )
+
+    def plan(self, path: Path, topic: str, frames: _Frames, frames_dir: Path) -> Iterator[Item]:
+        """A plan document as a Path at its map frame's stamp (and that frame's tf)."""
+        doc = _read_json(path)
+        points = _waypoints(doc, path)
+        stamp_ns = self._plan_stamp(doc, path, frames_dir)
+        pose = doc.get("map_pose")
+        if doc.get("frame") == "world":
+            frame_id = frames.world
+        else:
+            frame_id = frames.map
+            if pose is not None:
+                yield stamp_ns, "/tf", M.TF, self.map_tf(stamp_ns, np.asarray(pose, float), frames)
+        yield stamp_ns, topic, M.PATH, self.build.path(points, stamp_ns, frame_id)
+
+    def _plan_stamp(self, doc: dict[str, Any], path: Path, frames_dir: Path) -> int:
+        """The stamp of the map frame a plan was made on: its source file, else the frame of
+        the same index in ``frames_dir``; 0 (and a note) when neither is there."""
+        candidates = []
+        if isinstance(doc.get("source"), str) and doc["source"].endswith(".npz"):
+            candidates.append(Path(doc["source"]))
+        match = re.fullmatch(r"frame_(\d+)", path.stem)
+        index = int(match.group(1)) if match else doc.get("map_frame_index")
+        if isinstance(index, int):
+            candidates.append(frames_dir / f"frame_{index:06d}.npz")
+        for c in candidates:
+            if c.is_file():
+                try:
+                    with np.load(c, allow_pickle=False) as npz:
+                        return int(npz["stamp_ns"])
+                except Exception:  # not a frame file after all: try the next candidate
+                    continue
+        self.notes.append(f"{path}: its map frame was not found; Path written at stamp 0")
+        return 0
+
+    def trial(self, path: Path, topic: str, frames: _Frames, trial: int) -> Iterator[Item]:
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                data = {k: npz[k] for k in npz.files}
+        except Exception as exc:
+            raise InputError(f"unreadable trajectory ({type(exc).__name__})", path) from exc
+        missing = [k for k in ("t", "x", "y", "z", "roll", "pitch", "yaw") if k not in data]
+        if missing:
+            raise InputError(f"not a gpnav trajectory (missing {', '.join(missing)})", path)
+        t_ns = np.rint(np.asarray(data["t"], float) * NS_PER_S).astype(np.int64)
+        xyz = np.column_stack([data["x"], data["y"], data["z"]])
+        q = M.quaternion_rpy(data["roll"], data["pitch"], data["yaw"])
+        v = data.get("v", np.zeros(len(t_ns)))
+        w = data.get("w", np.zeros(len(t_ns)))
+        robot = frames.robot(trial)
+        name = f"{topic}/trial_{trial:03d}"
+        plans = []
+        if "plan_t" in data and "plan_waypoints" in data and "plan_offsets" in data:
+            offsets = [*np.asarray(data["plan_offsets"], int), len(data["plan_waypoints"])]
+            for k, t_plan in enumerate(np.asarray(data["plan_t"], float)):
+                points = data["plan_waypoints"][offsets[k] : offsets[k + 1]]
+                plans.append((int(round(t_plan * NS_PER_S)), points))
+        b = self.build
+        p = 0
+        for i, stamp in enumerate(t_ns):
+            while p < len(plans) and plans[p][0] <= stamp:
+                yield (
+                    plans[p][0],
+                    f"{name}/plan",
+                    M.PATH,
+                    b.path(plans[p][1], plans[p][0], frames.world),
+                )
+                p += 1
+            stamp = int(stamp)
+            yield (
+                stamp,
+                f"{name}/odometry",
+                M.ODOMETRY,
+                b.odometry(stamp, frames.world, robot, xyz[i], q[i], float(v[i]), float(w[i])),
+            )
+            yield stamp, "/tf", M.TF, b.tf([b.transform(stamp, frames.world, robot, xyz[i], q[i])])
+        for stamp, points in plans[p:]:
+            yield stamp, f"{name}/plan", M.PATH, b.path(points, stamp, frames.world)
+
+    def folder(self, run_dir: Path, frames: _Frames) -> Iterator[Item]:
+        """Every message of one folder (module docstring)."""
+        topic = f"/gpnav/{ros_name(run_dir.resolve().name)}"
+        frames_dir = run_dir / "frames"
+        plan_files = {
+            int(m.group(1)): f
+            for f in sorted((run_dir / "plans").glob("frame_*.json"))
+            if (m := re.fullmatch(r"frame_(\d+)", f.stem))
+        }
+        for f in sorted(frames_dir.glob("frame_*.npz")):
+            yield from self.frame(f, topic, frames)
+            match = re.fullmatch(r"frame_(\d+)", f.stem)
+            if match and int(match.group(1)) in plan_files:
+                plan = plan_files.pop(int(match.group(1)))
+                yield from self.plan(plan, f"{topic}/plan", frames, frames_dir)
+        for plan in plan_files.values():  # per-frame plans whose frames are elsewhere
+            yield from self.plan(plan, f"{topic}/plan", frames, frames_dir)
+        if (run_dir / "mosaic.npz").is_file():
+            yield from self.mosaic(run_dir / "mosaic.npz", topic, frames)
+        if (run_dir / "plan.json").is_file():
+            yield from self.plan(run_dir / "plan.json", f"{topic}/plan", frames, frames_dir)
+        for f in sorted((run_dir / "trajectories").glob("trial_*.npz")):
+            match = re.fullmatch(r"trial_(\d+)", f.stem)
+            if match:
+                yield from self.trial(f, topic, frames, int(match.group(1)))
+
+
+def exportable(run_dir: Path) -> bool:
+    """True when ``run_dir`` holds anything ``export_bag`` writes."""
+    return (
+        any((run_dir / "frames").glob("frame_*.npz"))
+        or (run_dir / "mosaic.npz").is_file()
+        or (run_dir / "plan.json").is_file()
+        or any((run_dir / "plans").glob("frame_*.json"))
+        or any((run_dir / "trajectories").glob("trial_*.npz"))
+    )
+
+
+def _prepare_out(out: Path) -> None:
+    """Refuse an output that is a file or a folder holding something other than a bag."""
+    if out.is_file():
+        raise OutputError("is a file, not a bag folder", out)
+    if out.is_dir() and any(out.iterdir()) and not (out / "metadata.yaml").is_file():
+        raise OutputError("is a non-empty folder that holds no bag; choose another --out", out)
+
+
+def export_bag(
+    run_dirs: list[str | Path],
+    out_dir: str | Path,
+    frame_id: str = "gpnav_map",
+    world_frame: str = "world",
+) -> ExportResult:
+    """Write every folder of ``run_dirs`` into the ROS2 MCAP bag folder ``out_dir`` (module
+    docstring); a bag already at ``out_dir`` is replaced.
+
+    ``InputError`` for a missing folder or one with nothing to export; ``OutputError`` when
+    ``out_dir`` cannot be written."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    if not run_dirs:
+        raise InputError("no folder to export")
+    runs = [Path(p) for p in run_dirs]
+    for run in runs:
+        if not run.is_dir():
+            raise InputError("no such folder", run)
+        if not exportable(run):
+            raise InputError(
+                "nothing to export (no frames/, mosaic.npz, plan.json, plans/ or trajectories/)",
+                run,
+            )
+    for name in (frame_id, world_frame):
+        if not name or name.startswith("/"):
+            raise InputError(f"frame ids must be non-empty and relative, got {name!r}")
+    out = Path(out_dir)
+    _prepare_out(out)
+    store = M.typestore()
+    exporter = _Exporter(store, world_frame, frame_id)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as exc:
+        raise OutputError(f"cannot write here ({exc.strerror or exc})", out) from None
+    target = tmp / out.name
+    counts: Counter[str] = Counter()
+    try:
+        with Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            connections: dict[str, Any] = {}
+            for run in runs:
+                prefix = "" if len(runs) == 1 else f"{ros_name(run.resolve().name)}/"
+                frames = _Frames(world_frame, prefix, frame_id)
+                for stamp, topic, msgtype, msg in exporter.folder(run, frames):
+                    if topic not in connections:
+                        connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
+                    writer.write(connections[topic], stamp, store.serialize_cdr(msg, msgtype))
+                    counts[topic] += 1
+        if out.is_dir():
+            shutil.rmtree(out)
+        os.replace(target, out)
+    except OSError as exc:
+        raise OutputError(f"cannot write the bag ({exc.strerror or exc})", out) from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    mcap = next(out.glob("*.mcap"))
+    return ExportResult(out, mcap, dict(counts), runs, exporter.notes)
