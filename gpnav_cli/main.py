@@ -6,7 +6,7 @@ from __future__ import annotations
 import typer
 
 from gpnav import __version__
-from gpnav_cli.commands import info, map, plan, report, trial
+from gpnav_cli.commands import export, info, map, mosaic, plan, report, trial
 
 app = typer.Typer(
     name="gpnav",
@@ -38,6 +38,8 @@ app.command("map")(map.map_command)
 app.command("plan")(plan.plan)
 app.command("trial")(trial.trial)
 app.command("report")(report.report)
+app.command("mosaic")(mosaic.mosaic)
+app.command("export")(export.export)
 
 if __name__ == "__main__":
     app()

@@ -333,6 +333,52 @@ def _stage_section(b: ReportBuilder, runs: RunSet) -> None:
     )
 
 
+def _truth_section(b: ReportBuilder, runs: RunSet) -> None:
+    """Per-frame elevation RMSE and 2-sigma coverage of map runs scored by ``--terrain``."""
+    sec = b.section("Map accuracy against the true surface")
+    records: list[dict[str, Any]] = []
+    for run in runs.maps:
+        truth = run.summary.get("truth")
+        if not isinstance(truth, dict) or not isinstance(truth.get("frames"), dict):
+            sec.notes.append(f"{run.path.name}: not scored (map it with --terrain)")
+            continue
+        for frame, s in sorted(truth["frames"].items(), key=lambda kv: int(kv[0])):
+            records.append({"run": run.path.name, "frame": int(frame), **s})
+    if not records:
+        if not runs.maps:
+            sec.notes.append("no map run given")
+        return
+
+    def num(v: Any, decimals: int) -> str:
+        return "n/a" if v is None else f"{float(v):.{decimals}f}"
+
+    columns = ["run", "frame", "RMSE m (confident)", "RMSE m (all)", "2-sigma coverage"]
+    cells = [
+        [
+            r["run"],
+            str(r["frame"]),
+            num(r.get("rmse_m"), 3),
+            num(r.get("rmse_all_m"), 3),
+            num(r.get("coverage_2sigma"), 2),
+        ]
+        for r in records
+    ]
+    b.add_table(
+        sec,
+        Table(
+            "map_accuracy",
+            "Elevation error of every scored map frame",
+            "RMSE of the GP mean against the true surface over the cells the map is confident "
+            "about (sigma <= sigma_crit) and over all cells on the terrain; coverage: share of "
+            "cells whose true height lies within mu +- 2 sigma (0.95 for a calibrated GP).",
+            columns,
+            cells,
+            [[False] * len(columns) for _ in cells],
+            records,
+        ),
+    )
+
+
 def build_report(
     run_dirs: Sequence[str | Path] | None = None,
     out_dir: str | Path = "reports/report",
@@ -366,6 +412,8 @@ def build_report(
     from gpnav.reporting.frame_figure import frame_section
 
     frame_section(b, runs, frame, terrain_override)
+    step("map accuracy")
+    _truth_section(b, runs)
     step("stage times")
     _stage_section(b, runs)
     step("HTML and Markdown")

@@ -53,6 +53,12 @@ def map_command(
     config: str | None = typer.Option(None, "--config", "-c", help="YAML or TOML configuration."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Write a PNG per frame."),
     force: bool = typer.Option(False, "--force", help="Recompute frames already written."),
+    terrain: str | None = typer.Option(
+        None,
+        "--terrain",
+        help="True surface (DEM or mesh, as gpnav trial --terrain): score each posed frame's "
+        "elevation RMSE and 2-sigma coverage into summary.json.",
+    ),
 ) -> None:
     """Fit the sparse-GP elevation map of each frame and write elevation, uncertainty, slope,
     flatness, step height and traversability layers (frames/frame_NNNNNN.npz), PNG panels and
@@ -65,6 +71,11 @@ def map_command(
 
     selection = parse_frames(frames)
     cfg = load_config(config)
+    truth = None
+    if terrain is not None:  # read it first: a bad terrain file fails before any mapping
+        from gpnav.simulation.loaders import load_terrain
+
+        truth = load_terrain(terrain)
     out_dir = Path(out) if out is not None else Path("reports") / f"map-{_input_stem(input)}"
     with Progress(
         "[progress.description]{task.description}",
@@ -96,4 +107,26 @@ def map_command(
         for stage, stats in result.timings_s.items():
             table.add_row(stage, f"{stats['median_s'] * 1e3:.1f}", f"{stats['p95_s'] * 1e3:.1f}")
         console.print(table)
+    if truth is not None:
+        from gpnav.evaluation.map_truth import score_map_folder
+
+        scores = score_map_folder(result.out_dir, truth, terrain)
+        console.print(
+            f"against {terrain}: {len(scores['frames'])} frames scored, median elevation RMSE "
+            f"{_fmt(scores['median_rmse_m'], 3)} m (confident cells), "
+            f"{_fmt(scores['median_rmse_all_m'], 3)} m (all), median 2-sigma coverage "
+            f"{_fmt(scores['median_coverage_2sigma'], 2)}",
+            markup=False,
+            highlight=False,
+        )
+        if scores["frames_without_pose"]:
+            err_console.print(
+                f"gpnav: warning: {len(scores['frames_without_pose'])} frames have no pose and "
+                "were not scored",
+                markup=False,
+            )
     console.print(f"summary: {result.summary_path}")
+
+
+def _fmt(value: float | None, decimals: int) -> str:
+    return "n/a" if value is None else f"{value:.{decimals}f}"
