@@ -24,6 +24,7 @@ def _imported(modules: str, watch: tuple[str, ...]) -> list[str]:
     [
         "gpnav.mapping.pipeline",
         "gpnav.mapping.sgp",
+        "gpnav.mapping.mosaic",
         "gpnav.traversability.features",
         "gpnav.planning.rrt_star",
         "gpnav.control.diff_drive",
