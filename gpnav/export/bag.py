@@ -268,12 +268,21 @@ class _Exporter:
             for f in sorted((run_dir / "plans").glob("frame_*.json"))
             if (m := re.fullmatch(r"frame_(\d+)", f.stem))
         }
+        stamps: Counter[int] = Counter()
         for f in sorted(frames_dir.glob("frame_*.npz")):
-            yield from self.frame(f, topic, frames)
+            for item in self.frame(f, topic, frames):
+                stamps[item[0]] += item[1].endswith("/grid_map")
+                yield item
             match = re.fullmatch(r"frame_(\d+)", f.stem)
             if match and int(match.group(1)) in plan_files:
                 plan = plan_files.pop(int(match.group(1)))
                 yield from self.plan(plan, f"{topic}/plan", frames, frames_dir)
+        shared = sum(n for n in stamps.values() if n > 1)
+        if shared:
+            self.notes.append(
+                f"{run_dir}: {shared} frames share a stamp with another (e.g. PCD input, which "
+                "has none); a viewer shows only one frame per stamp"
+            )
         for plan in plan_files.values():  # per-frame plans whose frames are elsewhere
             yield from self.plan(plan, f"{topic}/plan", frames, frames_dir)
         if (run_dir / "mosaic.npz").is_file():

@@ -363,3 +363,14 @@ def test_unwritable_out_exits_2_with_one_line_and_keeps_what_is_there(folders, t
     res = runner.invoke(app, ["export", str(folders["map"]), "--out", str(other)])
     assert res.exit_code == 2 and "holds no bag" in res.output
     assert (other / "sub").is_dir()
+
+
+def test_frames_sharing_a_stamp_are_exported_with_a_note(tmp_path) -> None:
+    for i in range(2):
+        m = make_frame(i, POSES[0])
+        m.stamp_ns = 0  # as from PCD files, which carry no stamp
+        m.save(tmp_path / "run" / "frames" / f"frame_{i:06d}.npz")
+    result = export_bag([tmp_path / "run"], tmp_path / "bag")
+    assert result.topics["/gpnav/run/grid_map"] == 2
+    [note] = result.notes
+    assert "2 frames share a stamp" in note
