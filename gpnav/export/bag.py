@@ -306,6 +306,37 @@ def exportable(run_dir: Path) -> bool:
     )
 
 
+def _latched_qos() -> list[Any]:
+    """Reliable, transient local, depth 1: how a map server offers a map, so that a late
+    subscriber (RViz's Map display, which asks for transient local) still gets it on replay."""
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    unset = QosTime(0, 0)  # rmw's "unspecified": the default (infinite) deadline and lifespan
+    return [
+        Qos(
+            QosHistory.KEEP_LAST,
+            1,
+            QosReliability.RELIABLE,
+            QosDurability.TRANSIENT_LOCAL,
+            unset,
+            unset,
+            QosLiveliness.AUTOMATIC,
+            unset,
+            False,
+        )
+    ]
+
+
+LATCHED = (M.GRID_MAP, M.FOXGLOVE_GRID, M.OCCUPANCY_GRID)
+
+
 def _prepare_out(out: Path) -> None:
     """Refuse an output that is a file or a folder holding something other than a bag."""
     if out.is_file():
@@ -360,7 +391,12 @@ def export_bag(
                 frames = _Frames(world_frame, prefix, frame_id)
                 for stamp, topic, msgtype, msg in exporter.folder(run, frames):
                     if topic not in connections:
-                        connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
+                        connections[topic] = writer.add_connection(
+                            topic,
+                            msgtype,
+                            typestore=store,
+                            offered_qos_profiles=_latched_qos() if msgtype in LATCHED else (),
+                        )
                     writer.write(connections[topic], stamp, store.serialize_cdr(msg, msgtype))
                     counts[topic] += 1
         if out.is_dir():

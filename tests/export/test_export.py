@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
@@ -324,6 +325,15 @@ def test_single_folder_keeps_plain_frame_ids_and_replaces_an_old_bag(folders, tm
     assert {m.header.frame_id for _, m in msgs["/gpnav/map_asym/grid_map"]} == {"elevation_map"}
     assert {m.transforms[0].header.frame_id for _, m in msgs["/tf"]} == {"odom"}
     assert sorted(p.name for p in out.iterdir()) == ["bag.mcap", "metadata.yaml"]
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    qos = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+        for t in meta["topics_with_message_count"]
+    }
+    for kind in ("grid_map", "grid", "traversability"):  # latched, as a map server offers maps
+        [profile] = qos[f"/gpnav/map_asym/{kind}"]
+        assert profile["durability"] == "transient_local" and profile["reliability"] == "reliable"
+    assert qos["/tf"] == []
 
 
 def error_lines(output: str) -> list[str]:
