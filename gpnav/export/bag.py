@@ -107,6 +107,19 @@ def _waypoints(doc: dict[str, Any], path: Path) -> np.ndarray:
     return points
 
 
+def _pose(value: Any, path: Path) -> np.ndarray | None:
+    """A plan's ``map_pose``: six finite numbers, or None."""
+    if value is None:
+        return None
+    try:
+        pose = np.asarray(value, dtype=np.float64).reshape(6)
+    except (TypeError, ValueError):
+        raise InputError("map_pose is not six numbers (x, y, z, roll, pitch, yaw)", path) from None
+    if not np.isfinite(pose).all():
+        raise InputError("map_pose is not finite", path)
+    return pose
+
+
 def _sigma_crit(local_map: LocalMap) -> float:
     robot = local_map.config.get("robot", {}) if isinstance(local_map.config, dict) else {}
     return float(robot.get("sigma_crit_m", RobotProfile().sigma_crit_m))
@@ -181,18 +194,29 @@ class _Exporter:
             topic, mosaic.layers, mosaic.geometry, occupancy, mosaic.stamp_ns, frames.world
         )
 
-    def plan(self, path: Path, topic: str, frames: _Frames, frames_dir: Path) -> Iterator[Item]:
-        """A plan document as a Path at its map frame's stamp (and that frame's tf)."""
+    def plan(
+        self,
+        path: Path,
+        topic: str,
+        frames: _Frames,
+        frames_dir: Path,
+        frame_stamp_ns: int | None = None,
+    ) -> Iterator[Item]:
+        """A plan document as a Path at its map frame's stamp (``frame_stamp_ns`` when that
+        frame is exported with it; its tf too otherwise)."""
         doc = _read_json(path)
         points = _waypoints(doc, path)
-        stamp_ns = self._plan_stamp(doc, path, frames_dir)
-        pose = doc.get("map_pose")
+        if frame_stamp_ns is None:
+            stamp_ns = self._plan_stamp(doc, path, frames_dir)
+        else:
+            stamp_ns = frame_stamp_ns
         if doc.get("frame") == "world":
             frame_id = frames.world
         else:
             frame_id = frames.map
-            if pose is not None:
-                yield stamp_ns, "/tf", M.TF, self.map_tf(stamp_ns, np.asarray(pose, float), frames)
+            pose = _pose(doc.get("map_pose"), path)
+            if pose is not None and frame_stamp_ns is None:
+                yield stamp_ns, "/tf", M.TF, self.map_tf(stamp_ns, pose, frames)
         yield stamp_ns, topic, M.PATH, self.build.path(points, stamp_ns, frame_id)
 
     def _plan_stamp(self, doc: dict[str, Any], path: Path, frames_dir: Path) -> int:
@@ -270,13 +294,13 @@ class _Exporter:
         }
         stamps: Counter[int] = Counter()
         for f in sorted(frames_dir.glob("frame_*.npz")):
-            for item in self.frame(f, topic, frames):
-                stamps[item[0]] += item[1].endswith("/grid_map")
-                yield item
+            items = list(self.frame(f, topic, frames))
+            stamps[items[0][0]] += 1
+            yield from items
             match = re.fullmatch(r"frame_(\d+)", f.stem)
             if match and int(match.group(1)) in plan_files:
                 plan = plan_files.pop(int(match.group(1)))
-                yield from self.plan(plan, f"{topic}/plan", frames, frames_dir)
+                yield from self.plan(plan, f"{topic}/plan", frames, frames_dir, items[0][0])
         shared = sum(n for n in stamps.values() if n > 1)
         if shared:
             self.notes.append(

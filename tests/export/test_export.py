@@ -384,3 +384,20 @@ def test_frames_sharing_a_stamp_are_exported_with_a_note(tmp_path) -> None:
     assert result.topics["/gpnav/run/grid_map"] == 2
     [note] = result.notes
     assert "2 frames share a stamp" in note
+
+
+@pytest.mark.parametrize(
+    ("doc", "problem"),
+    [
+        ({"frame": "map", "waypoints": [[0, 0]]}, "waypoints are not a list of (x, y, z)"),
+        ({"frame": "map", "waypoints": [], "map_pose": "here"}, "map_pose is not six numbers"),
+        ([1, 2], "expected a JSON object"),
+    ],
+)
+def test_a_broken_plan_json_exits_2_with_one_line(tmp_path, doc, problem) -> None:
+    write_json(tmp_path / "plan" / "plan.json", doc)
+    res = runner.invoke(app, ["export", str(tmp_path / "plan"), "--out", str(tmp_path / "b")])
+    assert res.exit_code == 2
+    [line] = error_lines(res.output)
+    assert "plan.json: " + problem in line
+    assert not (tmp_path / "b").exists()
