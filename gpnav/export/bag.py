@@ -67,6 +67,19 @@ def ros_name(text: str) -> str:
     return f"r{name}" if name[0].isdigit() else name
 
 
+def run_names(runs: list[Path]) -> list[str]:
+    """The ROS name of each folder (``ros_name`` of its name), ``_2``, ``_3``... on repeats."""
+    names: list[str] = []
+    for run in runs:
+        base = ros_name(run.resolve().name)
+        name, k = base, 1
+        while name in names:
+            k += 1
+            name = f"{base}_{k}"
+        names.append(name)
+    return names
+
+
 @dataclass
 class _Frames:
     """The frame ids of one exported folder."""
@@ -283,9 +296,9 @@ class _Exporter:
         for stamp, points in plans[p:]:
             yield stamp, f"{name}/plan", M.PATH, b.path(points, stamp, frames.world)
 
-    def folder(self, run_dir: Path, frames: _Frames) -> Iterator[Item]:
-        """Every message of one folder (module docstring)."""
-        topic = f"/gpnav/{ros_name(run_dir.resolve().name)}"
+    def folder(self, run_dir: Path, name: str, frames: _Frames) -> Iterator[Item]:
+        """Every message of one folder (module docstring), on topics ``/gpnav/<name>/...``."""
+        topic = f"/gpnav/{name}"
         frames_dir = run_dir / "frames"
         plan_files = {
             int(m.group(1)): f
@@ -410,10 +423,10 @@ def export_bag(
     try:
         with Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             connections: dict[str, Any] = {}
-            for run in runs:
-                prefix = "" if len(runs) == 1 else f"{ros_name(run.resolve().name)}/"
+            for run, name in zip(runs, run_names(runs), strict=True):
+                prefix = "" if len(runs) == 1 else f"{name}/"
                 frames = _Frames(world_frame, prefix, frame_id)
-                for stamp, topic, msgtype, msg in exporter.folder(run, frames):
+                for stamp, topic, msgtype, msg in exporter.folder(run, name, frames):
                     if topic not in connections:
                         connections[topic] = writer.add_connection(
                             topic,

@@ -401,3 +401,12 @@ def test_a_broken_plan_json_exits_2_with_one_line(tmp_path, doc, problem) -> Non
     [line] = error_lines(res.output)
     assert "plan.json: " + problem in line
     assert not (tmp_path / "b").exists()
+
+
+def test_folders_of_the_same_name_get_their_own_topics_and_frames(tmp_path) -> None:
+    for parent in ("a", "b"):
+        make_frame(0, POSES[0]).save(tmp_path / parent / "map" / "frames" / "frame_000000.npz")
+    result = export_bag([tmp_path / "a" / "map", tmp_path / "b" / "map"], tmp_path / "bag")
+    assert result.topics["/gpnav/map/grid_map"] == result.topics["/gpnav/map_2/grid_map"] == 1
+    children = {m.transforms[0].child_frame_id for _, m in read_all(tmp_path / "bag")["/tf"]}
+    assert children == {"map/gpnav_map", "map_2/gpnav_map"}
