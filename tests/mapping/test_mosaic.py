@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -152,3 +153,29 @@ def test_empty_folder_and_unwritable_out_exit_2_with_one_line(tmp_path) -> None:
     assert res.exit_code == 2 and str(blocker) in one_line(res.output)
     res = runner.invoke(app, ["mosaic", str(tmp_path / "run"), "--resolution", "0"])
     assert res.exit_code == 2 and "resolution must be positive" in one_line(res.output)
+
+
+def test_real_map_plan_and_mosaic_folders_export_together(sample_map_dir, tmp_path) -> None:
+    from gpnav.planning.run import plan_input
+
+    cfg = GpnavConfig()
+    plan = plan_input(sample_map_dir, (3.0, 2.0), cfg, out_dir=tmp_path / "plan", seed=0)
+    mosaic_folder(sample_map_dir, tmp_path / "mosaic", figure=False)
+    result = export_bag([sample_map_dir, tmp_path / "plan", tmp_path / "mosaic"], tmp_path / "bag")
+    name = result.runs[0].resolve().name.replace("-", "_")
+    assert result.topics[f"/gpnav/{name}/grid_map"] == 4 and result.notes == []
+    frames = sorted((sample_map_dir / "frames").glob("*.npz"))
+    with AnyReader([tmp_path / "bag"]) as reader:
+        msgs = [(c.topic, s, reader.deserialize(r, c.msgtype)) for c, s, r in reader.messages()]
+    grid_maps = [(s, m) for t, s, m in msgs if t == f"/gpnav/{name}/grid_map"]
+    for (stamp, msg), f in zip(grid_maps, frames, strict=True):
+        local_map = LocalMap.load(f)
+        assert stamp == local_map.stamp_ns
+        for k, layer in enumerate(LAYERS):
+            got = from_grid_map_order(msg.data[k].data, local_map.geometry.shape)
+            np.testing.assert_array_equal(got, local_map[layer])
+    [(stamp, path)] = [(s, m) for t, s, m in msgs if t == "/gpnav/plan/plan"]
+    assert stamp == LocalMap.load(frames[-1]).stamp_ns  # planned on the last frame
+    got = [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses]
+    assert got == json.loads(plan.plan_json.read_text())["waypoints"] and len(got) >= 2
+    assert [m.header.frame_id for t, _, m in msgs if t == "/gpnav/mosaic/grid_map"] == ["world"]
