@@ -16,8 +16,9 @@ What a folder holds decides what is written (a folder may hold several):
 Topics are ``/gpnav/<folder name>/...``. Frame ids: the world frame (``world_frame``), the map
 frame (``frame_id``), ``sensor`` and ``trial_NNN/base_link``; when several folders are
 exported together every frame id but the world's is prefixed with ``<folder name>/`` so their
-transforms do not clash. The bag folder (``metadata.yaml`` + one ``.mcap``) is written beside
-its target and moved into place when complete.
+transforms do not clash. Map topics are recorded with a latched QoS (reliable, transient local,
+depth 1), as a map server offers maps. The bag folder (``metadata.yaml`` + one ``.mcap``) is
+written beside its target and moved into place when complete.
 """
 
 from __future__ import annotations
