@@ -97,7 +97,9 @@ class RobotProfile:
     name: str = "husky"
     length_m: float = 0.99
     width_m: float = 0.67
-    sensor_height_m: float = 0.6  # LiDAR above the ground under the base
+    # LiDAR above the ground under the base (the one mount height: the simulated sensor sits
+    # there, and the standing start puts the wheel-contact plane this far below it)
+    sensor_height_m: float = 0.6
     footprint_cells: int = 5  # m_delta for flatness and step height (5 x 5 cells = 1 m)
     planner_footprint_cells: int = 3  # m_delta for planner checks
     slope_crit_rad: float = 0.436
@@ -159,8 +161,7 @@ class LidarConfig:
     azimuth_samples: int = 1875
     max_range_m: float = 100.0
     min_range_m: float = 0.4
-    range_noise_m: float = 0.0
-    mount_height_m: float = 0.6  # above the robot base origin
+    range_noise_m: float = 0.0  # its height above the ground: robot.sensor_height_m
 
 
 @dataclass

@@ -161,7 +161,7 @@ def run_trial(
     localization = Localization(tc, rng["localization"])
     follower = WaypointFollower(cfg.controller)
     period_s = 1.0 / cfg.controller.rate_hz
-    mount = np.array([0.0, 0.0, cfg.lidar.mount_height_m])
+    mount = np.array([0.0, 0.0, cfg.robot.sensor_height_m])  # the base origin is at the ground
 
     log: dict[str, list[float]] = {k: [] for k in TRAJECTORY_KEYS}
     plan_t: list[float] = []

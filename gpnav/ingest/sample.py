@@ -16,7 +16,7 @@ import numpy as np
 
 from gpnav import __version__
 from gpnav.atomic import write_json
-from gpnav.config import LidarConfig
+from gpnav.config import LidarConfig, RobotProfile
 from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
 from gpnav.simulation.lidar import Lidar, rotation_rpy
@@ -49,14 +49,14 @@ SAMPLE_POSES: tuple[tuple[float, float, float, float, float], ...] = (
 def sample_scans(seed: int = SAMPLE_SEED) -> list[Scan]:
     """The sample frames: ``Lidar`` scans of ``sample_terrain()`` from ``SAMPLE_POSES``.
 
-    The sensor sits ``mount_height_m`` above the terrain; points are rounded to float32 so that
-    every file format holds them exactly. Same seed -> same scans.
+    The sensor sits the robot profile's ``sensor_height_m`` above the terrain; points are
+    rounded to float32 so that every file format holds them exactly. Same seed -> same scans.
     """
     terrain = sample_terrain()
     lidar = Lidar(SAMPLE_LIDAR)
     scans = []
     for index, (x, y, roll, pitch, yaw) in enumerate(SAMPLE_POSES):
-        z = float(terrain.height(np.array(x), np.array(y))) + SAMPLE_LIDAR.mount_height_m
+        z = float(terrain.height(np.array(x), np.array(y))) + RobotProfile().sensor_height_m
         position = np.array([x, y, z])
         rng = np.random.default_rng([seed, index])
         points, _ = lidar.cast(terrain, position, rotation_rpy(roll, pitch, yaw), rng=rng)
