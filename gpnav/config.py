@@ -63,8 +63,8 @@ class SGPConfig:
     # L-BFGS (strong Wolfe) iterations on the collapsed bound: at most this many on a cold start,
     # and from the previous frame's values; the fit stops earlier at convergence (tolerances).
     iterations: int = 60
-    warm_iterations: int = 25
-    tolerance_grad: float = 1e-4  # on the bound per point (nats)
+    warm_iterations: int = 10
+    tolerance_grad: float = 1e-3  # on the bound per point (nats)
     tolerance_change: float = 1e-7
     initial_lengthscale_m: float = 1.0
     min_noise_m2: float = 1e-6

@@ -136,8 +136,10 @@ def map_points(
         elevation = np.where(lower, bound_m, elevation)
     if known_drops is not None:
         drop |= known_drops & ~observed
-    if drop.any():  # a wheel within half a footprint of the edge is over it
-        drop = ndimage.binary_dilation(drop, iterations=max(robot.footprint_cells // 2, 1))
+    if drop.any():  # a robot centred within half its diagonal of the edge has a wheel over it
+        radius = int(np.ceil(0.5 * np.hypot(robot.length_m, robot.width_m) / geometry.resolution_m))
+        ry, rx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
+        drop = ndimage.binary_dilation(drop, structure=rx * rx + ry * ry <= radius * radius)
     flat = flatness(elevation, geometry.resolution_m, robot.footprint_cells)
     step = step_height(elevation, robot.footprint_cells)
     tau = traversability(slope, flat, step, np.sqrt(variance), robot)
