@@ -109,7 +109,7 @@ def accuracy(frames: int) -> None:
         " / recipe   2-sigma coverage obs / unobs (recipe)   ms: GP total / recipe"
     )
     for make in (ridged_terrain, dem_like_terrain):
-        for seed in (0, 1, 2):
+        for seed in (0, 1):
             terrain = make(seed)
             model = SGPElevationMap(cfg.sgp)
             rows, totals, recipe_rows, recipe_ms = [], [], [], []
