@@ -29,12 +29,12 @@ from gpnav.grid import GridGeometry
 SECTORS = 720  # azimuth sectors of the bound (0.5 deg)
 _RING_TOLERANCE_RAD = np.deg2rad(0.25)
 _RING_MATCH_SHARE = 0.9  # share of returns on the ring pattern needed to trust missing beams
-_NO_RETURN_AZIMUTHS = 360  # azimuth bins in which a beam counts as missing (1 deg)
+_NO_RETURN_AZIMUTHS = 180  # azimuth bins in which a beam counts as missing (2 deg)
 _NEAR_FACTOR = 2.5  # returns within this many minimum ranges: something may hide inside it
 
 
 def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np.ndarray:
-    """Unit directions (k, 3), sensor frame, of (ring, 1-deg azimuth) bins with no return; empty
+    """Unit directions (k, 3), sensor frame, of (ring, 2-deg azimuth) bins with no return; empty
     when the returns do not follow the ring pattern of ``lidar``."""
     pts = np.asarray(sensor_points, dtype=np.float64)
     if len(pts) == 0 or lidar.beams < 2:
@@ -58,7 +58,11 @@ def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np
     close = np.zeros(_NO_RETURN_AZIMUTHS, dtype=bool)
     close[abin[np.linalg.norm(pts, axis=1) < _NEAR_FACTOR * lidar.min_range_m]] = True
     close = close | np.roll(close, 1) | np.roll(close, -1)
-    rings, bins = np.nonzero(~seen & ~close[None, :])
+    # only runs of three empty bins (6 deg) count: sparse azimuth sampling and single drop-outs
+    # leave isolated gaps, a drop leaves a run
+    empty = ~seen
+    run = empty & np.roll(empty, 1, axis=1) & np.roll(empty, -1, axis=1)
+    rings, bins = np.nonzero(run & ~close[None, :])
     el = -half + rings * spacing
     az = -np.pi + (bins + 0.5) * (2 * np.pi / _NO_RETURN_AZIMUTHS)
     return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=1)
