@@ -8,14 +8,22 @@ authors' public implementation (see REFERENCE.md) where the paper gives no numbe
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from gpnav.errors import ConfigError
+
+# The choices a string setting can take, checked when the configuration loads.
+Kernel = Literal["se", "matern32", "matern52", "rq"]
+MeanFunction = Literal["linear", "constant"]
+RobotName = Literal["husky", "jackal"]
+CellStatistic = Literal["mean", "max"]
+LocalizationMode = Literal["gt", "noisy"]
 
 
 @dataclass
@@ -51,8 +59,8 @@ class GridConfig:
 class SGPConfig:
     """Sparse GP elevation model (GPyTorch SGPR)."""
 
-    kernel: str = "se"  # se | matern32 | matern52 | rq
-    mean: str = "linear"  # linear (a learned plane: tilted ground, no rim artefacts) | constant
+    kernel: Kernel = "se"  # se | matern32 | matern52 | rq
+    mean: MeanFunction = "linear"  # linear (a learned plane: tilted ground, no rim) | constant
     inducing_points: int = 80  # chosen by measured RMSE and time (benchmarks/bench_map.py)
     max_points: int = 2000  # random subset used for the fit (seeded); 0 uses all
     iterations: int = 30  # Adam steps of marginal-likelihood maximisation on a cold start
@@ -76,7 +84,7 @@ class SGPConfig:
 class RobotProfile:
     """Footprint, critical values and weights of one robot (Husky by default)."""
 
-    name: str = "husky"
+    name: RobotName = "husky"
     length_m: float = 0.99
     width_m: float = 0.67
     sensor_height_m: float = 0.6  # LiDAR above the ground under the base
@@ -174,7 +182,7 @@ class TrialConfig:
     wheel_contact_damping: float = 1e4  # N s/m
     wheel_axial_friction_scale: float = 0.3  # friction along the axle, as a share of lateral:
     # skid-steer tyres slip sideways; with 1.0 a Husky cannot turn in place (measured)
-    localization: str = "gt"  # gt (ground truth) | noisy (drift-and-noise model, like ALOAM)
+    localization: LocalizationMode = "gt"  # gt (ground truth) | noisy (drift and noise, ALOAM)
     drift_xy_m_per_sqrt_m: float = 0.05  # random-walk drift of x and y per sqrt(m) travelled
     drift_yaw_rad_per_sqrt_m: float = 0.005
     noise_xy_m: float = 0.02  # white noise on each pose estimate
@@ -186,7 +194,7 @@ class TrialConfig:
 class BaselineConfig:
     """The comparison methods of ``gpnav trial --method`` (gpnav/evaluation/baselines.py)."""
 
-    statistic: str = "mean"  # mean | max of the points in a cell (grid-rrt and putn-like)
+    statistic: CellStatistic = "mean"  # mean | max of a cell's points (grid-rrt, putn-like)
     memory_scans: int = 20  # grid-rrt fuses its last scans through the pose estimate; 1: one scan
     fill_cells: int = 3  # grid-rrt: unknown cells this close (cells) to a known one take its height
     init_radius_m: float = 3.0  # grid-rrt, first scan: the blind zone is the ground under the robot
@@ -235,6 +243,186 @@ ROBOT_PROFILES: dict[str, dict[str, Any]] = {
 }
 
 
+@dataclass(frozen=True)
+class Limit:
+    """The allowed range of one numeric setting: ``low`` <(=) value <= ``high``."""
+
+    low: float
+    high: float
+    low_open: bool = False  # True: the value must be strictly above ``low``
+
+    def describe(self) -> str:
+        return f"{'>' if self.low_open else '>='} {self.low:g} and <= {self.high:g}"
+
+    def holds(self, value: float) -> bool:
+        above = value > self.low if self.low_open else value >= self.low
+        return math.isfinite(value) and above and value <= self.high
+
+
+def _pos(high: float) -> Limit:
+    return Limit(0.0, high, low_open=True)
+
+
+def _nonneg(high: float) -> Limit:
+    return Limit(0.0, high)
+
+
+PI = math.pi
+MAX_SEED = 2**32 - 1  # numpy's seed range
+MAX_GRID_CELLS = 2000  # cells along one side of the local map (4 million cells at most)
+MAX_RAYS = 10_000_000  # lidar.beams x lidar.azimuth_samples
+
+# Every numeric setting, section.key -> its range. A number outside (or NaN, inf) is refused when
+# the configuration loads, with the limit in the message; test_config checks the table is complete.
+LIMITS: dict[str, Limit] = {
+    "preprocess.min_range_m": _nonneg(1e4),
+    "preprocess.max_range_m": _pos(1e4),
+    "preprocess.margin_m": _nonneg(1e3),
+    "preprocess.z_min_m": Limit(-1e4, 1e4),
+    "preprocess.z_max_m": Limit(-1e4, 1e4),
+    "preprocess.voxel_size_m": _nonneg(10.0),
+    "preprocess.outlier_neighbours": _nonneg(1000),
+    "preprocess.outlier_std_ratio": _pos(100.0),
+    "preprocess.memory_scans": _nonneg(100),
+    "grid.width_m": _pos(1e4),
+    "grid.height_m": _pos(1e4),
+    "grid.resolution_m": _pos(100.0),
+    "sgp.inducing_points": Limit(4, 5000),
+    "sgp.max_points": _nonneg(1_000_000),
+    "sgp.iterations": _nonneg(100_000),
+    "sgp.warm_iterations": _nonneg(100_000),
+    "sgp.learning_rate": _pos(10.0),
+    "sgp.initial_lengthscale_m": _pos(1e3),
+    "sgp.initial_noise_m2": _pos(1e3),
+    "sgp.min_noise_m2": _pos(1.0),
+    "sgp.min_lengthscale_m": _pos(100.0),
+    "sgp.min_outputscale_m2": _nonneg(1e3),
+    "sgp.jitter": _nonneg(1.0),
+    "sgp.min_points": Limit(1, 1_000_000),
+    "sgp.seed": _nonneg(MAX_SEED),
+    "sgp.torch_threads": _nonneg(256),
+    "robot.length_m": _pos(100.0),
+    "robot.width_m": _pos(100.0),
+    "robot.sensor_height_m": _nonneg(100.0),
+    "robot.footprint_cells": Limit(1, 101),
+    "robot.planner_footprint_cells": Limit(1, 101),
+    "robot.slope_crit_rad": _pos(PI / 2),
+    "robot.flatness_crit_rad": _pos(PI / 2),
+    "robot.step_crit_m": _pos(100.0),
+    "robot.sigma_crit_m": _pos(100.0),
+    "robot.weight_slope": _nonneg(1.0),
+    "robot.weight_flatness": _nonneg(1.0),
+    "robot.weight_step": _nonneg(1.0),
+    "robot.roll_limit_rad": _pos(PI),
+    "robot.pitch_limit_rad": _pos(PI),
+    "planner.iterations": _nonneg(1_000_000),
+    "planner.step_m": _pos(100.0),
+    "planner.near_radius_m": _pos(1e3),
+    "planner.goal_bias": _nonneg(1.0),
+    "planner.goal_tolerance_m": _pos(100.0),
+    "planner.tau_crit": _nonneg(1.0),
+    "planner.coll_max": _nonneg(1000),
+    "planner.traversability_cost": _nonneg(1e3),
+    "planner.alpha_distance": _nonneg(1e3),
+    "planner.alpha_edge": _nonneg(1e3),
+    "planner.alpha_visited": _nonneg(1e3),
+    "planner.visited_radius_m": _nonneg(1e3),
+    "planner.seed": _nonneg(MAX_SEED),
+    "controller.rate_hz": _pos(1e4),
+    "controller.k_rho": _pos(1e3),
+    "controller.k_alpha": _pos(1e3),
+    "controller.k_beta": Limit(-1e3, 1e3),
+    "controller.max_speed_mps": _pos(100.0),
+    "controller.max_turn_radps": _pos(100.0),
+    "controller.waypoint_tolerance_m": _pos(100.0),
+    "lidar.beams": Limit(1, 1024),
+    "lidar.vertical_fov_deg": _nonneg(180.0),
+    "lidar.azimuth_samples": Limit(1, 100_000),
+    "lidar.max_range_m": _pos(1e4),
+    "lidar.min_range_m": _nonneg(1e4),
+    "lidar.range_noise_m": _nonneg(100.0),
+    "lidar.mount_height_m": _nonneg(100.0),
+    "trial.timeout_s": _pos(86_400.0),
+    "trial.goal_tolerance_m": _pos(100.0),
+    "trial.replan_distance_m": _nonneg(1e3),
+    "trial.stuck_window_s": _pos(86_400.0),
+    "trial.stuck_distance_m": _nonneg(100.0),
+    "trial.max_failed_plans": Limit(1, 10_000),
+    "trial.min_replan_interval_s": _nonneg(3600.0),
+    "trial.recovery_reverse_s": _nonneg(3600.0),
+    "trial.recovery_speed_mps": _nonneg(100.0),
+    "trial.sensor_max_range_m": _nonneg(1e4),
+    "trial.tip_angle_rad": _pos(PI),
+    "trial.physics_hz": Limit(1.0, 1e4),
+    "trial.settle_s": _nonneg(3600.0),
+    "trial.start_jitter_m": _nonneg(100.0),
+    "trial.start_jitter_yaw_rad": _nonneg(PI),
+    "trial.lateral_friction": _nonneg(100.0),
+    "trial.rolling_friction": _nonneg(100.0),
+    "trial.spinning_friction": _nonneg(100.0),
+    "trial.wheel_force_n": _pos(1e6),
+    "trial.wheel_contact_stiffness": _pos(1e12),
+    "trial.wheel_contact_damping": _nonneg(1e12),
+    "trial.wheel_axial_friction_scale": _nonneg(10.0),
+    "trial.drift_xy_m_per_sqrt_m": _nonneg(100.0),
+    "trial.drift_yaw_rad_per_sqrt_m": _nonneg(PI),
+    "trial.noise_xy_m": _nonneg(100.0),
+    "trial.noise_yaw_rad": _nonneg(PI),
+    "trial.imu_noise_rad": _nonneg(PI),
+    "baselines.memory_scans": Limit(1, 1000),
+    "baselines.fill_cells": _nonneg(100),
+    "baselines.init_radius_m": _nonneg(1e3),
+    "baselines.global_resolution_m": _pos(100.0),
+    "baselines.plane_window_cells": Limit(3, 101),
+    "baselines.min_plane_cells": Limit(1, 10_000),
+    "baselines.roughness_crit_m": _pos(100.0),
+    "baselines.sparsity_crit": _nonneg(1.0),
+    "baselines.weight_inclination": _nonneg(1.0),
+    "baselines.weight_roughness": _nonneg(1.0),
+    "baselines.weight_sparsity": _nonneg(1.0),
+    "baselines.unknown_cost": _nonneg(1e3),
+    "baselines.horizon_m": _pos(1e4),
+}
+
+
+def _ordered(cfg: GpnavConfig, low: str, high: str) -> None:
+    a, b = (getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]) for k in (low, high))
+    if not a < b:
+        raise ConfigError(f"config.{low} ({a:g}) must be below config.{high} ({b:g})")
+
+
+def validate(cfg: GpnavConfig) -> GpnavConfig:
+    """Check every numeric setting against ``LIMITS`` and the few that depend on each other.
+
+    Raises ``ConfigError`` naming the key, the value and the limit; returns ``cfg``.
+    """
+    for key, limit in LIMITS.items():
+        section, name = key.split(".")
+        value = getattr(getattr(cfg, section), name)
+        if not limit.holds(value):
+            raise ConfigError(f"config.{key}: must be {limit.describe()}, got {value!r}")
+    _ordered(cfg, "preprocess.min_range_m", "preprocess.max_range_m")
+    _ordered(cfg, "preprocess.z_min_m", "preprocess.z_max_m")
+    _ordered(cfg, "lidar.min_range_m", "lidar.max_range_m")
+    g = cfg.grid
+    for side in ("width_m", "height_m"):
+        cells = getattr(g, side) / g.resolution_m
+        if not 2 <= round(cells) <= MAX_GRID_CELLS:
+            raise ConfigError(
+                f"config.grid.{side} / grid.resolution_m: the local map must be 2 to "
+                f"{MAX_GRID_CELLS} cells a side, got {cells:.6g}"
+            )
+    window = cfg.baselines.plane_window_cells
+    if window % 2 == 0:
+        raise ConfigError(f"config.baselines.plane_window_cells: must be odd, got {window}")
+    rays = cfg.lidar.beams * cfg.lidar.azimuth_samples
+    if rays > MAX_RAYS:
+        raise ConfigError(
+            f"config.lidar.beams x lidar.azimuth_samples: at most {MAX_RAYS:,} rays, got {rays:,}"
+        )
+    return cfg
+
+
 def _field_types(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
@@ -245,10 +433,18 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         if not isinstance(value, dict):
             raise ConfigError(f"{where}: expected a table, got {value!r}")
         return from_dict(tp, value, where)
+    if origin is Literal:
+        choices = typing.get_args(tp)
+        if not isinstance(value, str) or value not in choices:
+            raise ConfigError(f"{where}: must be one of {', '.join(choices)}, got {value!r}")
+        return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where}: expected a number, got {value!r}")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:
+            raise ConfigError(f"{where}: number out of range, got {value!r}") from None
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{where}: expected an integer, got {value!r}")
@@ -274,7 +470,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
 def from_dict(cls: type, data: dict[str, Any], where: str = "config") -> Any:
     """Build dataclass ``cls`` from ``data``, rejecting unknown keys."""
     types_ = _field_types(cls)
-    unknown = sorted(set(data) - set(types_))
+    unknown = sorted((k for k in data if k not in types_), key=repr)
     if unknown:
         raise ConfigError(
             f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(types_))})"
@@ -288,7 +484,7 @@ def merge(base: Any, overrides: dict[str, Any], where: str = "config") -> Any:
     types_ = _field_types(type(base))
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
-        if key not in types_:
+        if not isinstance(key, str) or key not in types_:
             raise ConfigError(f"{where}: unknown key {key!r} (known: {', '.join(sorted(types_))})")
         current = getattr(base, key)
         if dataclasses.is_dataclass(current) and isinstance(value, dict):
@@ -310,22 +506,22 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such configuration file")
-    text = path.read_text()
     try:
-        if path.suffix.lower() == ".toml":
-            data = tomllib.loads(text)
-        elif path.suffix.lower() in (".yaml", ".yml"):
-            import yaml
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".yaml", ".yml"):
+        raise ConfigError(f"{path}: configuration must be .yaml, .yml or .toml")
+    import yaml
 
-            data = yaml.safe_load(text) or {}
-        else:
-            raise ConfigError(f"{path}: configuration must be .yaml, .yml or .toml")
-    except (tomllib.TOMLDecodeError, ValueError) as exc:
-        raise ConfigError(f"{path}: cannot parse: {str(exc).splitlines()[0]}") from exc
-    except Exception as exc:  # yaml.YAMLError and friends
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(f"{path}: cannot parse: {str(exc).splitlines()[0]}") from exc
+    try:
+        data = tomllib.loads(text) if suffix == ".toml" else yaml.safe_load(text) or {}
+    except (tomllib.TOMLDecodeError, yaml.YAMLError, ValueError, RecursionError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ConfigError(f"{path}: cannot parse: {first}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: top level must be a table")
     return data
@@ -337,7 +533,7 @@ def load_config(
     base: GpnavConfig | None = None,
 ) -> GpnavConfig:
     """Defaults, then the robot profile named in the file (``robot.name``), then the file, then
-    ``overrides`` (from flags)."""
+    ``overrides`` (from flags); every value checked (``validate``)."""
     cfg = base if base is not None else GpnavConfig()
     layers = [read_config_file(path)] if path is not None else []
     if overrides:
@@ -345,9 +541,10 @@ def load_config(
     for layer in layers:
         robot = layer.get("robot")
         if isinstance(robot, dict) and "name" in robot:
-            cfg = dataclasses.replace(cfg, robot=robot_profile(robot["name"]))
+            name = _coerce(robot["name"], RobotName, "config.robot.name")
+            cfg = dataclasses.replace(cfg, robot=robot_profile(name))
         cfg = merge(cfg, layer)
-    return cfg
+    return validate(cfg)
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+import math
+import sys
+from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import typer
+import typer.core
 from rich.console import Console
+from typer._click import exceptions as click_errors  # typer >= 0.24 vendors click here
 
 console = Console()
 err_console = Console(stderr=True, soft_wrap=True, highlight=False)
@@ -38,17 +42,67 @@ def cli_errors(fn: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-def parse_xy(text: str, what: str = "point") -> tuple[float, float]:
-    """'X,Y' -> (x, y); anything else is a usage error (exit code 2)."""
-    import math
+class OneLineErrors(typer.core.TyperGroup):
+    """The ``gpnav`` command group: a bad argument or option (click's usage errors, typer's
+    ``BadParameter``) gets the same one line on stderr as every other error, and exit code 2,
+    instead of the many-line usage box."""
 
+    def main(
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, False, **extra)
+        try:
+            rv = super().main(args, prog_name, complete_var, False, **extra)
+        except click_errors.NoArgsIsHelpError as exc:  # plain `gpnav`: the help text
+            exc.show()
+            sys.exit(exc.exit_code)
+        except (click_errors.ClickException, typer.TyperException) as exc:
+            err_console.print(f"gpnav: error: {usage_line(exc)}", markup=False)
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            err_console.print("gpnav: interrupted; finished outputs are kept", markup=False)
+            sys.exit(130)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def usage_line(exc: click_errors.ClickException | typer.TyperException) -> str:
+    """Click's message for ``exc`` on one line, with where to find the command's help."""
+    text = " ".join(exc.format_message().split())
+    ctx = getattr(exc, "ctx", None)
+    if isinstance(exc, click_errors.UsageError) and ctx is not None:
+        text += f" (see {ctx.command_path} --help)"
+    return text
+
+
+MAX_COORDINATE_M = 1e6
+
+
+def parse_xy(text: str, what: str = "point") -> tuple[float, float]:
+    """'X,Y' -> (x, y), each finite and within 1000 km; anything else is a usage error (exit
+    code 2)."""
     parts = text.replace(" ", "").split(",")
     try:
         if len(parts) != 2:
             raise ValueError
         x, y = float(parts[0]), float(parts[1])
-        if not (math.isfinite(x) and math.isfinite(y)):
+        if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE_M for v in (x, y)):
             raise ValueError
     except ValueError:
-        raise typer.BadParameter(f"{what} must be two finite numbers X,Y, got {text!r}") from None
+        raise typer.BadParameter(
+            f"{what} must be two finite numbers X,Y (|X|, |Y| <= {MAX_COORDINATE_M:g} m), "
+            f"got {text!r}"
+        ) from None
     return x, y
+
+
+def finite(value: float | None) -> float | None:
+    """Option callback: refuse NaN and inf (click's ranges let NaN through)."""
+    if value is not None and not math.isfinite(value):
+        raise typer.BadParameter(f"must be a finite number, got {value}")
+    return value

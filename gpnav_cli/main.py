@@ -7,9 +7,11 @@ import typer
 
 from gpnav import __version__
 from gpnav_cli.commands import info, map, plan, report, trial
+from gpnav_cli.common import OneLineErrors
 
 app = typer.Typer(
     name="gpnav",
+    cls=OneLineErrors,
     help="Gaussian-process traversability analysis and mapless navigation (ICRA 2024).",
     no_args_is_help=True,
     add_completion=False,

@@ -16,7 +16,7 @@ def info(
         None, "--topic", "-t", help="PointCloud2 topic (needed when a bag has several)."
     ),
     max_frames: int = typer.Option(
-        50, "--max-frames", help="Frames read for point statistics (0: all)."
+        50, "--max-frames", min=0, help="Frames read for point statistics (0: all)."
     ),
 ) -> None:
     """Topics with types and counts, the cloud topic and attitude source gpnav would use, the

@@ -22,7 +22,7 @@ def trial(
     task: Annotated[
         str | None, typer.Option("--task", help="Task T1..T4 (its start and goal).")
     ] = None,
-    n: Annotated[int, typer.Option("--n", min=1, help="Number of trials.")] = 10,
+    n: Annotated[int, typer.Option("--n", min=1, max=100_000, help="Number of trials.")] = 10,
     method: Annotated[
         str,
         typer.Option(
@@ -31,8 +31,10 @@ def trial(
             "each runs the same seeds into its own folder (suffix -<method>[-noisy]).",
         ),
     ] = "gp-rrt",
-    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = 1,
-    seed: Annotated[int, typer.Option("--seed", help="Base seed; trial i uses seed + i.")] = 0,
+    workers: Annotated[int, typer.Option("--workers", min=1, max=64, help="Worker processes.")] = 1,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, max=2**31, help="Base seed; trial i uses seed + i.")
+    ] = 0,
     out: Annotated[
         Path | None,
         typer.Option("--out", help="Output folder (default reports/trial-<env>-<task>/)."),
@@ -52,6 +54,7 @@ def trial(
         typer.Option(
             "--apron",
             min=0.0,
+            max=200.0,
             help="Extend a --terrain by this many m on every side with its border heights.",
         ),
     ] = 0.0,
