@@ -33,10 +33,15 @@ def plan(
     out: Annotated[
         Path | None, typer.Option("--out", help="Output folder (default reports/plan-<name>/).")
     ] = None,
-    seed: Annotated[int | None, typer.Option("--seed", min=0, max=2**32 - 1, help="Planner seed (planner.seed).")] = None,
+    seed: Annotated[
+        int | None,
+        typer.Option("--seed", min=0, max=2**32 - 1, help="Planner seed (planner.seed)."),
+    ] = None,
     iterations: Annotated[
         int | None,
-        typer.Option("--iterations", min=0, max=1_000_000, help="RRT* iterations (planner.iterations)."),
+        typer.Option(
+            "--iterations", min=0, max=1_000_000, help="RRT* iterations (planner.iterations)."
+        ),
     ] = None,
     config: Annotated[
         Path | None, typer.Option("--config", help="YAML or TOML configuration.")
