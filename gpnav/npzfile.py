@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import lzma
 import math
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -31,6 +32,8 @@ _ARCHIVE_ERRORS = (
     EOFError,
     OSError,
     ValueError,
+    SyntaxError,  # an npy header that is no Python literal
+    tokenize.TokenError,  # an npy header that does not even tokenize
     NotImplementedError,  # a compression method zipfile does not know
 )
 

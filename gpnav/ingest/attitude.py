@@ -88,6 +88,20 @@ class AttitudeTrack:
         return rot, pos
 
 
+QUATERNION_NORM_TOLERANCE = 0.1
+
+
+def first_bad_quaternion(quat: np.ndarray) -> int | None:
+    """Index of the first quaternion of ``quat`` (K, 4) that is not finite or whose norm is off
+    1 by more than ``QUATERNION_NORM_TOLERANCE`` (zero, or not a rotation); None when all are
+    good. Such a quaternion would make scipy's ``Rotation`` fail, or normalise to NaN."""
+    q = np.asarray(quat, dtype=np.float64).reshape(-1, 4)
+    with np.errstate(over="ignore", invalid="ignore"):
+        norm = np.linalg.norm(q, axis=1)
+    bad = ~(np.isfinite(q).all(axis=1) & (np.abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE))
+    return int(np.argmax(bad)) if bad.any() else None
+
+
 def quat_from_gravity(accel: np.ndarray) -> np.ndarray:
     """Roll and pitch (yaw 0) from accelerometer readings (K, 3) at rest, as quaternions (K, 4).
 

@@ -24,9 +24,11 @@ from gpnav.ingest.attitude import (
     TfEdge,
     chain_to,
     compose_chain,
+    first_bad_quaternion,
     quat_from_gravity,
     rpy_from_rotation,
 )
+from gpnav.ingest.mcap import check_mcap
 from gpnav.ingest.pointcloud2 import decode_xyz
 from gpnav.ingest.scan import Scan
 from gpnav.ingest.sources import ScanSource, wanted
@@ -44,18 +46,30 @@ def _stamp_ns(msg: Any, fallback: int) -> int:
 
 
 def _read_errors() -> tuple[type[BaseException], ...]:
+    """What rosbags and the libraries under it raise on a damaged bag: its own errors, apsw's and
+    sqlite3's (a damaged page), zstd's (a broken chunk), and the struct, index and decoding
+    errors of a message cut short or garbled."""
+    import apsw
     from rosbags.highlevel import AnyReaderError
     from rosbags.rosbag1 import ReaderError as Reader1Error
     from rosbags.rosbag2 import ReaderError as Reader2Error
     from rosbags.serde import SerdeError
+
+    try:
+        from compression.zstd import ZstdError  # Python >= 3.14, as rosbags imports it
+    except ImportError:
+        from backports.zstd import ZstdError
 
     return (
         AnyReaderError,
         Reader1Error,
         Reader2Error,
         SerdeError,
+        apsw.Error,
+        ZstdError,
         sqlite3.Error,
         struct.error,
+        OverflowError,  # a damaged length inside an MCAP chunk, seeked past (nothing allocated)
         OSError,
         EOFError,
         ValueError,
@@ -72,6 +86,8 @@ class BagSource(ScanSource):
         self.path = path
         self.kind = kind
         self.options = options
+        for storage in [path] if path.suffix == ".mcap" else sorted(path.glob("*.mcap")):
+            check_mcap(storage)  # rosbags allocates what a damaged record declares
         with self._reader() as reader:
             try:
                 self.topics = {
@@ -218,15 +234,39 @@ class BagSource(ScanSource):
         if not stamps:
             raise InputError(f"Imu topic {topic!r} has no message", self.path)
         if all(gravity):
+            a = np.asarray(accels, dtype=np.float64)
+            bad = ~(np.isfinite(a).all(axis=1) & (np.linalg.norm(a, axis=1) > 0))
+            if bad.any():
+                raise InputError(
+                    f"Imu topic {topic!r}, message {int(np.argmax(bad))}: linear_acceleration "
+                    f"{a[np.argmax(bad)].tolist()} gives no gravity direction",
+                    self.path,
+                )
             track = AttitudeTrack.from_samples(
-                np.asarray(stamps), quat_from_gravity(np.asarray(accels)), yaw_known=False
+                np.asarray(stamps), quat_from_gravity(a), None, False
             )
             return track, f"imu-gravity:{topic}"
         q = np.asarray(quats, dtype=np.float64)
-        ok = ~np.asarray(gravity) & (np.linalg.norm(q, axis=1) > 0.5)
-        if not ok.any():
-            raise InputError(f"Imu topic {topic!r} has no valid orientation", self.path)
+        ok = ~np.asarray(gravity)
+        self._check_quaternions(q, ok, f"Imu topic {topic!r}")
         return AttitudeTrack.from_samples(np.asarray(stamps)[ok], q[ok]), f"imu:{topic}"
+
+    def _check_quaternions(self, quats: np.ndarray, used: np.ndarray | None, what: str) -> None:
+        """InputError naming the first message whose quaternion is not a rotation."""
+        q = quats if used is None else np.where(used[:, None], quats, [0.0, 0.0, 0.0, 1.0])
+        bad = first_bad_quaternion(q)
+        if bad is not None:
+            raise InputError(
+                f"{what}, message {bad}: quaternion (x, y, z, w) {quats[bad].tolist()} is not "
+                "finite and of unit norm",
+                self.path,
+            )
+
+    def _check_finite(self, values: np.ndarray, what: str) -> None:
+        bad = ~np.isfinite(values).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputError(f"{what}, message {i}: {values[i].tolist()} is not finite", self.path)
 
     def _odometry_track(self, reader: Any, topic: str) -> tuple[AttitudeTrack, str]:
         stamps, quats, positions = [], [], []
@@ -239,9 +279,10 @@ class BagSource(ScanSource):
             positions.append((pose.position.x, pose.position.y, pose.position.z))
         if not stamps:
             raise InputError(f"Odometry topic {topic!r} has no message", self.path)
-        track = AttitudeTrack.from_samples(
-            np.asarray(stamps), np.asarray(quats), np.asarray(positions)
-        )
+        q, p = np.asarray(quats, dtype=np.float64), np.asarray(positions, dtype=np.float64)
+        self._check_quaternions(q, None, f"Odometry topic {topic!r}")
+        self._check_finite(p, f"Odometry topic {topic!r} position")
+        track = AttitudeTrack.from_samples(np.asarray(stamps), q, p)
         return track, f"odometry:{topic}"
 
     def _tf_track(
@@ -260,6 +301,10 @@ class BagSource(ScanSource):
                 edge.stamps_ns.append(_stamp_ns(tr, t) if not static else 0)
                 edge.quat_xyzw.append(np.array([r.x, r.y, r.z, r.w]))
                 edge.translation.append(np.array([p.x, p.y, p.z]))
+        for edge in edges.values():
+            what = f"tf {edge.parent}->{edge.child}"
+            self._check_quaternions(np.asarray(edge.quat_xyzw).reshape(-1, 4), None, what)
+            self._check_finite(np.asarray(edge.translation).reshape(-1, 3), what + " translation")
         chain = chain_to(edges, self.frame_id, self.options.fixed_frame)
         if require_moving and all(e.static for e in chain):
             raise KeyError("tf chain to the cloud frame is static only")

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from gpnav.errors import InputError
+from gpnav.ingest.attitude import first_bad_quaternion
 from gpnav.npzfile import load_npz
 
 NPZ_KEYS = ("points", "stamp_ns", "roll", "pitch", "yaw", "position", "frame_id")
@@ -35,7 +36,8 @@ class FileScan:
 
 
 def _finite(points: np.ndarray, path: Path) -> np.ndarray:
-    points = np.asarray(points, dtype=np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):  # garbage values become NaN, dropped
+        points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise InputError(f"points must be (N, 3), got shape {points.shape}", path)
     return points[np.isfinite(points).all(axis=1)]
@@ -228,12 +230,9 @@ def _pcd_header(path: Path, size: int) -> PcdHeader:
 
 
 def _check_quaternion(q: np.ndarray, what: str, path: Path) -> None:
-    """A rotation quaternion must be finite and of unit norm (within 10%)."""
-    norm = float(np.linalg.norm(q)) if np.isfinite(q).all() else float("nan")
-    if not abs(norm - 1.0) <= 0.1:
-        raise InputError(
-            f"{what} quaternion {np.round(q, 6).tolist()} has norm {norm:g}, not 1", path
-        )
+    if first_bad_quaternion(q) is not None:
+        norm = float(np.linalg.norm(q)) if np.isfinite(q).all() else float("nan")
+        raise InputError(f"{what} quaternion {q.tolist()} has norm {norm:g}, not 1", path)
 
 
 def read_pcd(path: Path) -> FileScan:

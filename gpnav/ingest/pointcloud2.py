@@ -113,22 +113,24 @@ def point_dtype(fields: Sequence[Any], point_step: int, big_endian: bool) -> np.
 
 def _view(cloud: Any) -> np.ndarray:
     """The cloud's points as a flat structured view in the wire byte order (no copy when the
-    rows carry no padding)."""
+    rows carry no padding). ``row_step`` x ``height`` is checked against the data first, so a
+    damaged header never makes it allocate more than the message holds."""
     height, width = int(cloud.height), int(cloud.width)
     step, row_step = int(cloud.point_step), int(cloud.row_step)
     dtype = point_dtype(cloud.fields, step, bool(cloud.is_bigendian))
     raw = np.frombuffer(memoryview(np.ascontiguousarray(cloud.data, dtype=np.uint8)), np.uint8)
     if height * width == 0:
         return np.zeros(0, dtype=dtype)
-    row_step = max(row_step, width * step)
-    need = (height - 1) * row_step + width * step
+    if row_step < width * step:
+        raise ValueError(f"PointCloud2 row_step {row_step} < width {width} x point_step {step}")
+    need = (height - 1) * row_step + width * step  # the last row's padding may be left out
     if raw.size < need:
         raise ValueError(f"PointCloud2 data holds {raw.size} bytes, header needs {need}")
     if row_step == width * step:
         return raw[: height * width * step].view(dtype)
-    if raw.size < height * row_step:  # the last row's padding may be left out
-        raw = np.concatenate([raw, np.zeros(height * row_step - raw.size, np.uint8)])
-    rows = raw[: height * row_step].reshape(height, row_step)[:, : width * step]
+    rows = np.lib.stride_tricks.as_strided(
+        raw, shape=(height, width * step), strides=(row_step, 1), writeable=False
+    )
     return np.ascontiguousarray(rows).view(dtype).reshape(-1)
 
 
@@ -150,8 +152,9 @@ def decode_xyz(cloud: Any, drop_nonfinite: bool = True) -> np.ndarray:
         raise ValueError(f"PointCloud2 has no field {missing[0]!r} (fields: {sorted(names)})")
     view = _view(cloud)
     xyz = np.empty((view.size, 3), dtype=np.float64)
-    for i, c in enumerate("xyz"):
-        xyz[:, i] = view[c]
+    with np.errstate(invalid="ignore", over="ignore"):  # garbage bytes may hold NaN or huge
+        for i, c in enumerate("xyz"):
+            xyz[:, i] = view[c]
     if drop_nonfinite:
         xyz = xyz[np.isfinite(xyz).all(axis=1)]
     return xyz

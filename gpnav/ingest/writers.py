@@ -147,12 +147,14 @@ def write_bag(
     frame_id: str = "velodyne",
     fixed_frame: str = "odom",
     layout: CloudLayout = VELODYNE_LAYOUT,
+    compress: bool = False,
 ) -> Path:
     """Write ``scans`` as a bag: ``kind`` ``"ros1"`` (a ``.bag`` file), ``"ros2-sqlite"`` or
     ``"mcap"`` (a ROS2 bag folder). Attitude messages share each cloud's stamp; Odometry and tf
-    are written only for scans with a known position (tf: with attitude). Returns ``path``."""
+    are written only for scans with a known position (tf: with attitude). ``compress``: zstd
+    storage compression (ROS2 only; MCAP compresses its chunks). Returns ``path``."""
     from rosbags.rosbag1 import Writer as Writer1
-    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
     from rosbags.rosbag2 import Writer as Writer2
 
     if kind not in BAG_KINDS:
@@ -170,6 +172,9 @@ def write_bag(
         else:
             plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
             writer = Writer2(target, version=9, storage_plugin=plugin)
+            if compress:
+                mode = CompressionMode.STORAGE if kind == "mcap" else CompressionMode.MESSAGE
+                writer.set_compression(mode, CompressionFormat.ZSTD)
         with writer:
             connections: dict[str, Any] = {}
 
