@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from gpnav import __version__
-from gpnav.atomic import write_json
+from gpnav.atomic import remove_temporaries, write_json
 from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import ConfigError, FitError, GpnavError, InputError
 from gpnav.grid import GridGeometry
@@ -179,70 +179,129 @@ def map_input(
     """Map every selected frame of the input at ``path`` into ``out_dir``.
 
     Writes ``frames/frame_NNNNNN.npz`` (and ``.png`` panels with ``figures``) and
-    ``summary.json``. Frames already written are skipped unless ``force``. A frame that cannot
-    be mapped (no finite point, too few to fit) is recorded in the summary and the run goes on;
+    ``summary.json``. A frame is done when every file the run asks for exists: done frames are
+    skipped unless ``force``, and a frame whose panel a killed run never wrote gets it from its
+    saved map; temporaries a killed run left behind are removed. A frame that cannot be mapped
+    (no finite point, too few to fit) is recorded in the summary and the run goes on;
     ``InputError`` when no frame at all could be mapped, or when the input breaks mid-way
-    (after the summary of what was done is written). ``progress(done, total)`` is
-    called after each frame.
+    (after the summary of what was done is written). ``progress(done, total)`` is called after
+    each frame.
     """
     from gpnav.ingest.sources import open_source
 
     out_dir = Path(out_dir)
     source = open_source(path, topic=topic)
+    selection = _selection(source.count, frames, path)
+    for folder in (out_dir, out_dir / "frames"):
+        remove_temporaries(folder)
+    run = _Run(out_dir, cfg, figures, selection, progress)
+    run.result = MapRunResult(out_dir, out_dir / "summary.json", len(selection))
+    todo = _resume(run, force)
+    read_error = _map_frames(run, source, todo) if todo else None
+    _write_summary(run, path, source, topic, read_error)
+    result = run.result
+    if read_error is not None:
+        raise read_error
+    if result.failed and not result.written and not result.skipped:
+        first = min(result.failed)
+        raise InputError(f"no frame could be mapped (frame {first}: {result.failed[first]})", path)
+    return result
+
+
+@dataclass
+class _Run:
+    """What the steps of one ``map_input`` share."""
+
+    out_dir: Path
+    cfg: GpnavConfig
+    figures: bool
+    selection: range
+    progress: Callable[[int, int], None] | None
+    result: MapRunResult = field(init=False)
+    per_frame: list[dict[str, float]] = field(default_factory=list)  # stage times of each frame
+    done: int = 0
+
+    def step(self) -> None:
+        if self.progress is not None:
+            self.progress(self.done, len(self.selection))
+
+
+def _selection(count: int, frames: range | slice | None, path: str | Path) -> range:
+    """The frame indices ``frames`` selects of an input of ``count`` frames (clipped to it)."""
     if frames is None:
         frames = slice(None)
-    elif isinstance(frames, range):  # clipped to the input's frames
+    elif isinstance(frames, range):
         frames = slice(frames.start, frames.stop, frames.step)
-    selection = range(*frames.indices(source.count))
+    selection = range(*frames.indices(count))
     if len(selection) == 0:
-        raise InputError(f"no frames selected (the input holds {source.count})", path)
-    result = MapRunResult(out_dir, out_dir / "summary.json", len(selection))
-    per_frame: list[dict[str, float]] = []
-    model = SGPElevationMap(cfg.sgp)
+        raise InputError(f"no frames selected (the input holds {count})", path)
+    return selection
+
+
+def _resume(run: _Run, force: bool) -> list[int]:
+    """The frames still to map. A frame mapped earlier (same configuration) is skipped; when the
+    run wants panels and its panel is missing, the panel is drawn from the saved map."""
     todo = []
-    for index in selection:
-        npz = frame_path(out_dir, index)
-        if npz.is_file() and not force:
-            per_frame.append(_check_resumable(npz, cfg))
-            result.skipped.append(index)
-        else:
+    for index in run.selection:
+        npz = frame_path(run.out_dir, index)
+        if force or not npz.is_file():
             todo.append(index)
-    done = len(result.skipped)
-    if progress is not None:
-        progress(done, len(selection))
+            continue
+        run.per_frame.append(_check_resumable(npz, run.cfg))
+        png = frame_path(run.out_dir, index, ".png")
+        if run.figures and not png.is_file():
+            _write_panel(LocalMap.load(npz), png)
+        run.result.skipped.append(index)
+    run.done = len(run.result.skipped)
+    run.step()
+    return todo
+
+
+def _map_frames(run: _Run, source: Any, todo: list[int]) -> InputError | None:
+    """Map the ``todo`` frames in input order; the error of an input that breaks mid-way."""
+    cfg, selection, result = run.cfg, run.selection, run.result
+    model = SGPElevationMap(cfg.sgp)
     memory = PointMemory(cfg.preprocess.memory_scans) if cfg.preprocess.memory_scans else None
-    read_error: InputError | None = None
-    if todo:
-        # Frames already mapped are replayed (warm start, memory) so that a resumed run maps
-        # exactly as an uninterrupted one; with a memory that starts a few frames earlier.
-        first = max(selection.start, todo[0] - selection.step)
-        if memory is not None:
-            first = max(selection.start, first - cfg.preprocess.memory_scans * selection.step)
-        wanted = range(first, todo[-1] + 1)
-        todo_set = set(todo)
-        try:
-            for scan in source.scans(wanted):
-                if scan.index not in todo_set:
-                    if scan.index in selection:
-                        _replay(scan, out_dir, cfg, model, memory)
-                    continue
-                try:
-                    local_map = map_scan(scan, cfg, model, memory)
-                except (FitError, InputError) as exc:  # this frame only: no points, no fit
-                    result.failed[scan.index] = str(exc)
-                    model.reset()
-                else:
-                    local_map.save(frame_path(out_dir, scan.index))
-                    if figures:
-                        _write_panel(local_map, frame_path(out_dir, scan.index, ".png"))
-                    per_frame.append(local_map.timings_s)
-                    result.written.append(scan.index)
-                done += 1
-                if progress is not None:
-                    progress(done, len(selection))
-        except InputError as exc:  # the input itself broke (a corrupt message): keep what is done
-            read_error = exc
-    result.timings_s = _stage_stats(per_frame)
+    # Frames already mapped are replayed (warm start, memory) so that a resumed run maps
+    # exactly as an uninterrupted one; with a memory that starts a few frames earlier.
+    first = max(selection.start, todo[0] - selection.step)
+    if memory is not None:
+        first = max(selection.start, first - cfg.preprocess.memory_scans * selection.step)
+    todo_set = set(todo)
+    try:
+        for scan in source.scans(range(first, todo[-1] + 1)):
+            if scan.index not in todo_set:
+                if scan.index in selection:
+                    _replay(scan, run.out_dir, cfg, model, memory)
+                continue
+            try:
+                local_map = map_scan(scan, cfg, model, memory)
+            except (FitError, InputError) as exc:  # this frame only: no points, no fit
+                result.failed[scan.index] = str(exc)
+                model.reset()
+            else:
+                _save_frame(run, local_map, scan.index)
+            run.done += 1
+            run.step()
+    except InputError as exc:  # the input itself broke (a corrupt message): keep what is done
+        return exc
+    return None
+
+
+def _save_frame(run: _Run, local_map: LocalMap, index: int) -> None:
+    """The frame's map, then its panel: a frame is done once its last file is in place."""
+    local_map.save(frame_path(run.out_dir, index))
+    if run.figures:
+        _write_panel(local_map, frame_path(run.out_dir, index, ".png"))
+    run.per_frame.append(local_map.timings_s)
+    run.result.written.append(index)
+
+
+def _write_summary(
+    run: _Run, path: str | Path, source: Any, topic: str | None, read_error: InputError | None
+) -> None:
+    result, selection = run.result, run.selection
+    result.timings_s = _stage_stats(run.per_frame)
     write_json(
         result.summary_path,
         {
@@ -257,16 +316,10 @@ def map_input(
             "frames_skipped": result.skipped,
             "frames_failed": {str(k): v for k, v in result.failed.items()},
             "stage_times_s": result.timings_s,
-            "config": to_dict(cfg),
+            "config": to_dict(run.cfg),
             "error": None if read_error is None else str(read_error),
         },
     )
-    if read_error is not None:
-        raise read_error
-    if result.failed and not result.written and not result.skipped:
-        first = min(result.failed)
-        raise InputError(f"no frame could be mapped (frame {first}: {result.failed[first]})", path)
-    return result
 
 
 def _replay(
