@@ -252,11 +252,17 @@ class Limit:
     low_open: bool = False  # True: the value must be strictly above ``low``
 
     def describe(self) -> str:
-        return f"{'>' if self.low_open else '>='} {self.low:g} and <= {self.high:g}"
+        return f"{'>' if self.low_open else '>='} {_num(self.low)} and <= {_num(self.high)}"
 
     def holds(self, value: float) -> bool:
+        if isinstance(value, float) and not math.isfinite(value):
+            return False
         above = value > self.low if self.low_open else value >= self.low
-        return math.isfinite(value) and above and value <= self.high
+        return above and value <= self.high
+
+
+def _num(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() and abs(value) < 1e15 else f"{value:.6g}"
 
 
 def _pos(high: float) -> Limit:

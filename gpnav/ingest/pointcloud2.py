@@ -123,9 +123,9 @@ def _view(cloud: Any) -> np.ndarray:
         return np.zeros(0, dtype=dtype)
     if row_step < width * step:
         raise ValueError(f"PointCloud2 row_step {row_step} < width {width} x point_step {step}")
-    need = (height - 1) * row_step + width * step  # the last row's padding may be left out
+    need = height * row_step
     if raw.size < need:
-        raise ValueError(f"PointCloud2 data holds {raw.size} bytes, header needs {need}")
+        raise ValueError(f"PointCloud2 data holds {raw.size} bytes, row_step x height needs {need}")
     if row_step == width * step:
         return raw[: height * width * step].view(dtype)
     rows = np.lib.stride_tricks.as_strided(
@@ -138,7 +138,7 @@ def read_fields(cloud: Any) -> np.ndarray:
     """All points of ``cloud`` as a flat structured array (native byte order), row-major.
 
     ``row_step`` padding at the end of each row is skipped. Raises ValueError when the buffer
-    is shorter than the header says.
+    is shorter than ``row_step`` x ``height``.
     """
     view = _view(cloud)
     return view.astype(view.dtype.newbyteorder("="))

@@ -55,8 +55,14 @@ def sample_scans(frames: int = 2, points: int = POINTS_PER_SCAN) -> list[Scan]:
         keep = np.sort(rng.choice(len(f.points), min(points, len(f.points)), replace=False))
         scans.append(
             Scan(
-                f.points[keep], int(f.stamp_ns or 0), "velodyne", f.roll, f.pitch, f.yaw,
-                f.position, index=i,
+                f.points[keep],
+                int(f.stamp_ns or 0),
+                "velodyne",
+                f.roll,
+                f.pitch,
+                f.yaw,
+                f.position,
+                index=i,
             )
         )
     return scans
@@ -146,16 +152,27 @@ def _pcd_hostile(data: bytes, rng: np.random.Generator) -> tuple[bytes, str]:
     lines = head.split(b"\n")
     points = int(next(ln for ln in lines if ln.startswith(b"POINTS")).split()[1])
     choices = {
-        b"POINTS": [b"POINTS 1000000000000", f"POINTS {points - 100}".encode(),
-                    f"POINTS {points + 100}".encode(), b"POINTS -5", b"POINTS 0", b"POINTS x"],
+        b"POINTS": [
+            b"POINTS 1000000000000",
+            f"POINTS {points - 100}".encode(),
+            f"POINTS {points + 100}".encode(),
+            b"POINTS -5",
+            b"POINTS 0",
+            b"POINTS x",
+        ],
         b"WIDTH": [b"WIDTH 0", b"WIDTH 1000000000000", f"WIDTH {points - 100}".encode()],
         b"TYPE": [b"TYPE X F F", b"TYPE F F", b"TYPE I I I", b"TYPE"],
         b"SIZE": [b"SIZE 3 4 4", b"SIZE 8 8 8", b"SIZE 0 4 4", b"SIZE 4 4"],
         b"COUNT": [b"COUNT 0 1 1", b"COUNT 2 1 1", b"COUNT 1000000000 1 1"],
         b"FIELDS": [b"FIELDS x y", b"FIELDS a b c", b"FIELDS x y z w"],
-        b"VIEWPOINT": [b"VIEWPOINT 0 0 0 0 0 0 0", b"VIEWPOINT 0 0 0 inf 0 0 0",
-                       b"VIEWPOINT 0 0 0 nan 0 0 0", b"VIEWPOINT 1e400 0 0 1 0 0 0",
-                       b"VIEWPOINT 0 0 0 1 0 0", b"VIEWPOINT 0 0 0 5 0 0 0"],
+        b"VIEWPOINT": [
+            b"VIEWPOINT 0 0 0 0 0 0 0",
+            b"VIEWPOINT 0 0 0 inf 0 0 0",
+            b"VIEWPOINT 0 0 0 nan 0 0 0",
+            b"VIEWPOINT 1e400 0 0 1 0 0 0",
+            b"VIEWPOINT 0 0 0 1 0 0",
+            b"VIEWPOINT 0 0 0 5 0 0 0",
+        ],
         b"HEIGHT": [b"HEIGHT 0", b"HEIGHT 2"],
     }
     keys = list(choices)
@@ -294,8 +311,13 @@ def _sqlite_hostile(data: bytes, rng: np.random.Generator) -> tuple[bytes, str]:
     return bytes(b), f"damaged sqlite page {k}"
 
 
-def _hostile_bag(
-    path: Path, kind: str, scans: list[Scan], what: str, rng: np.random.Generator
+def hostile_bag(
+    path: Path,
+    kind: str,
+    scans: list[Scan],
+    what: str,
+    rng: np.random.Generator,
+    quat: str | None = None,
 ) -> Path:
     """A bag whose cloud header or attitude messages hold hostile values (written by rosbags)."""
     from rosbags.rosbag1 import Writer as Writer1
@@ -318,7 +340,7 @@ def _hostile_bag(
         "nan": np.array([np.nan, 0.0, 0.0, 1.0]),
         "norm 3": np.array([0.0, 0.0, 0.0, 3.0]),
     }
-    q_name = list(bad_q)[int(rng.integers(len(bad_q)))]
+    q_name = quat or list(bad_q)[int(rng.integers(len(bad_q)))]
     with writer:
         conns: dict[str, object] = {}
 
@@ -385,9 +407,7 @@ def _copy_base(base: Path, target: Path) -> Path:
     return target
 
 
-def mutated_inputs(
-    bases: dict[str, Path], folder: Path, n: int, seed: int = 0
-) -> Iterator[Mutant]:
+def mutated_inputs(bases: dict[str, Path], folder: Path, n: int, seed: int = 0) -> Iterator[Mutant]:
     """``n`` mutated inputs, in ``folder``, cycling over the base kinds; seeded."""
     rng = np.random.default_rng(seed)
     folder.mkdir(parents=True, exist_ok=True)
@@ -407,7 +427,7 @@ def mutated_inputs(
         if base_name in ("ros1", "mcap", "db3") and structural and rng.random() < 0.5:
             what = BAG_HOSTILE[int(rng.integers(len(BAG_HOSTILE)))]
             kind = {"ros1": "ros1", "mcap": "mcap", "db3": "ros2-sqlite"}[base_name]
-            _hostile_bag(target, kind, scans, what, rng)
+            hostile_bag(target, kind, scans, what, rng)
             yield Mutant(target, base_name, what)
             continue
         _copy_base(base, target)

@@ -1,0 +1,105 @@
+"""Every configuration value is checked when the configuration loads, with the limit named."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+
+import pytest
+
+from gpnav.config import LIMITS, GpnavConfig, load_config, merge, validate
+from gpnav.errors import ConfigError
+
+
+def _numeric_keys() -> list[str]:
+    keys = []
+    for section in dataclasses.fields(GpnavConfig):
+        cls = section.default_factory  # type: ignore[misc]
+        for name, tp in typing.get_type_hints(cls).items():
+            if tp in (int, float):
+                keys.append(f"{section.name}.{name}")
+    return keys
+
+
+def test_every_numeric_setting_has_a_limit_and_the_defaults_hold_them():
+    assert sorted(_numeric_keys()) == sorted(LIMITS)
+    validate(GpnavConfig())
+    load_config(overrides={"robot": {"name": "jackal"}})
+    from gpnav.simulation.environments import ENV_PRESETS
+
+    for preset in ENV_PRESETS.values():
+        validate(merge(GpnavConfig(), preset))
+
+
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        ({"trial": {"physics_hz": 0}}, "trial.physics_hz: must be >= 1 and <= 10000, got 0"),
+        ({"controller": {"rate_hz": 0}}, "controller.rate_hz: must be > 0"),
+        ({"grid": {"resolution_m": 0}}, "grid.resolution_m: must be > 0"),
+        ({"grid": {"resolution_m": -0.2}}, "grid.resolution_m: must be > 0"),
+        ({"grid": {"resolution_m": float("nan")}}, "got nan"),
+        ({"sgp": {"inducing_points": 0}}, "sgp.inducing_points: must be >= 4"),
+        ({"sgp": {"inducing_points": -5}}, "sgp.inducing_points: must be >= 4"),
+        ({"sgp": {"learning_rate": float("nan")}}, "sgp.learning_rate: must be > 0"),
+        ({"lidar": {"beams": 0}}, "lidar.beams: must be >= 1"),
+        ({"preprocess": {"memory_scans": -1}}, "preprocess.memory_scans: must be >= 0"),
+        ({"grid": {"width_m": 0}}, "grid.width_m: must be > 0"),
+        ({"grid": {"width_m": 100_000.0}}, "grid.width_m: must be > 0 and <= 10000"),
+        ({"grid": {"width_m": 5000.0}}, "2 to 2000 cells a side"),
+        ({"grid": {"width_m": 0.1}}, "2 to 2000 cells a side"),
+        ({"planner": {"iterations": 10**7}}, "planner.iterations: must be >= 0 and <= 1000000"),
+        ({"planner": {"seed": -1}}, "planner.seed: must be >= 0"),
+        ({"preprocess": {"min_range_m": 6.0}}, "min_range_m (6) must be below"),
+        ({"lidar": {"beams": 1024, "azimuth_samples": 100_000}}, "at most 10,000,000 rays"),
+        ({"trial": {"timeout_s": float("inf")}}, "trial.timeout_s"),
+        ({"sgp": {"iterations": 10**400}}, "sgp.iterations: must be"),
+        ({"sgp": {"learning_rate": 10**400}}, "number out of range"),
+    ],
+)
+def test_a_value_out_of_range_names_the_key_and_the_limit(overrides, needle):
+    with pytest.raises(ConfigError, match="config.") as info:
+        load_config(overrides=overrides)
+    assert needle in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        ({"sgp": {"kernel": "rbf"}}, "sgp.kernel: must be one of se, matern32, matern52, rq"),
+        ({"sgp": {"mean": "zero"}}, "sgp.mean: must be one of linear, constant"),
+        ({"baselines": {"statistic": "median"}}, "baselines.statistic: must be one of mean, max"),
+        ({"trial": {"localization": "aloam"}}, "trial.localization: must be one of gt, noisy"),
+        ({"robot": {"name": ["a"]}}, "robot.name: must be one of husky, jackal, got ['a']"),
+        ({"robot": {"name": "spot"}}, "robot.name: must be one of husky, jackal"),
+        ({"sgp": {"kernel": 3}}, "sgp.kernel: must be one of"),
+    ],
+)
+def test_choices_are_checked_when_the_configuration_loads(overrides, needle):
+    with pytest.raises(ConfigError) as info:
+        load_config(overrides=overrides)
+    assert needle in str(info.value)
+
+
+def test_bad_configuration_files(tmp_path):
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(b"robot: {name: h\xe9usky}\n")
+    with pytest.raises(ConfigError, match="not UTF-8"):
+        load_config(latin)
+    nested = tmp_path / "nested.yaml"
+    nested.write_text("robot: {name: [a]}\n")
+    with pytest.raises(ConfigError, match="robot.name: must be one of"):
+        load_config(nested)
+    keys = tmp_path / "keys.yaml"
+    keys.write_text("1: 2\ngrid: {3: 4}\n")
+    with pytest.raises(ConfigError, match="unknown key 1"):
+        load_config(keys)
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[grid\nwidth_m = ")
+    with pytest.raises(ConfigError, match="cannot parse"):
+        load_config(broken)
+    good = tmp_path / "good.yaml"
+    good.write_text("grid: {width_m: 6.0}\nsgp: {kernel: matern52}\n")
+    cfg = load_config(good)
+    assert (cfg.grid.width_m, cfg.sgp.kernel) == (6.0, "matern52")
