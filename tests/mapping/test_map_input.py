@@ -121,3 +121,35 @@ def test_a_frame_without_finite_points_is_recorded_and_the_run_goes_on(
     lines = cli.stderr.strip().splitlines()
     assert len(lines) == 1 and "no frame could be mapped" in lines[0] and "nan.npz" in lines[0]
     assert (tmp_path / "o" / "summary.json").is_file()
+
+
+def test_resume_after_a_kill_finishes_missing_panels_and_removes_temporaries(
+    sequence: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    first = map_input(sequence, out, CFG, frames=slice(0, 2), figures=True)
+    assert first.written == [0, 1]
+    # What a SIGKILL between a frame's map and its panel leaves: the .npz, no .png, and the
+    # panel's (and the summary's) temporary files, never renamed.
+    frame_path(out, 1, ".png").unlink()
+    leftovers = [
+        out / "frames" / ".frame_000001.png.k1ll3d_0.tmp.png",
+        out / "frames" / ".frame_000002.npz.abcd1234.tmp.npz",
+        out / ".summary.json.zz9_zz9z.tmp.json",
+    ]
+    for p in leftovers:
+        p.write_bytes(b"")
+    keep = out / "frames" / "notes.txt"  # not ours: left alone
+    keep.write_text("mine")
+    npz_mtime = frame_path(out, 1).stat().st_mtime_ns
+
+    again = map_input(sequence, out, CFG, frames=slice(0, 2), figures=True)
+    assert again.skipped == [0, 1] and again.written == []
+    assert frame_path(out, 1, ".png").stat().st_size > 10_000  # drawn from the saved map
+    assert frame_path(out, 1).stat().st_mtime_ns == npz_mtime  # the map is not recomputed
+    assert not any(p.exists() for p in leftovers) and keep.read_text() == "mine"
+
+    # Without --figures a missing panel is not wanted, so the frame is done as it is.
+    frame_path(out, 0, ".png").unlink()
+    assert map_input(sequence, out, CFG, frames=slice(0, 1), figures=False).skipped == [0]
+    assert not frame_path(out, 0, ".png").exists()
