@@ -20,6 +20,7 @@ from gpnav import __version__
 from gpnav.atomic import write_npz
 from gpnav.errors import InputError
 from gpnav.grid import GridGeometry
+from gpnav.npzfile import load_npz
 
 LAYERS = ("elevation", "variance", "slope", "flatness", "step_height", "traversability")
 
@@ -65,37 +66,66 @@ class LocalMap:
 
     @classmethod
     def load(cls, path: str | Path) -> LocalMap:
-        """Read a file written by ``save``; anything else is an ``InputError``."""
+        """Read a file written by ``save``; anything else (or a damaged file) is an
+        ``InputError`` naming the file and the problem."""
         path = Path(path)
         if not path.is_file():
             raise InputError("no such file", path)
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                data = {k: npz[k] for k in npz.files}
-        except Exception as exc:
-            raise InputError(f"not a gpnav map file ({type(exc).__name__})", path) from exc
+        data = load_npz(path)
         missing = [k for k in (*LAYERS, "origin", "resolution") if k not in data]
         if missing:
             raise InputError(f"not a gpnav map file (missing {', '.join(missing)})", path)
         layers = {k: data[k] for k in LAYERS}
         shape = layers["elevation"].shape
-        if len(shape) != 2 or any(v.shape != shape for v in layers.values()):
+        if len(shape) != 2 or min(shape) < 1 or any(v.shape != shape for v in layers.values()):
             raise InputError("not a gpnav map file (layers of different shapes)", path)
-        origin = tuple(float(v) for v in data["origin"])
-        geometry = GridGeometry((int(shape[0]), int(shape[1])), origin, float(data["resolution"]))
+        if any(v.dtype.kind != "f" for v in layers.values()):
+            raise InputError("not a gpnav map file (layers that are not floats)", path)
+        origin = _numbers(data["origin"], "origin", 2, path)
+        resolution = float(_numbers(data["resolution"], "resolution", 1, path)[0])
+        if resolution <= 0:
+            raise InputError(f"not a gpnav map file (resolution {resolution:g} m)", path)
+        geometry = GridGeometry((int(shape[0]), int(shape[1])), tuple(origin), resolution)
         pose = data.get("pose")
-        pose = None if pose is None or not np.all(np.isfinite(pose)) else pose.astype(float)
+        if pose is not None:
+            pose = _numbers(pose, "pose", 6, path, finite=False)
+        pose = None if pose is None or not np.all(np.isfinite(pose)) else pose
 
         def _json(key: str) -> dict:
-            return json.loads(str(data[key])) if key in data else {}
+            if key not in data:
+                return {}
+            try:
+                value = json.loads(str(data[key].reshape(-1)[0]) if data[key].size else "")
+            except ValueError as exc:
+                raise InputError(f"not a gpnav map file ({key}: {exc})", path) from None
+            if not isinstance(value, dict):
+                raise InputError(f"not a gpnav map file ({key} is not a table)", path)
+            return value
+
+        def _int(key: str) -> int:  # stamps in ns need all 64 bits: no float on the way
+            if key not in data:
+                return 0
+            value = data[key]
+            if value.dtype.kind not in "iu" or value.size != 1:
+                raise InputError(f"not a gpnav map file ({key}: {value.dtype} {value.shape})", path)
+            return int(value.reshape(-1)[0])
 
         return cls(
             geometry=geometry,
             layers=layers,
-            stamp_ns=int(data.get("stamp_ns", 0)),
-            frame_index=int(data.get("frame_index", 0)),
+            stamp_ns=_int("stamp_ns"),
+            frame_index=_int("frame_index"),
             pose=pose,
             hyperparameters=_json("hyperparameters"),
             config=_json("config"),
             timings_s=_json("timings"),
         )
+
+
+def _numbers(array: np.ndarray, key: str, size: int, path: Path, finite: bool = True) -> np.ndarray:
+    if array.dtype.kind not in "iuf" or array.size != size:
+        raise InputError(f"not a gpnav map file ({key}: {array.dtype} {array.shape})", path)
+    values = array.astype(np.float64).reshape(-1)
+    if finite and not np.isfinite(values).all():
+        raise InputError(f"not a gpnav map file ({key} is not finite)", path)
+    return values
