@@ -126,12 +126,19 @@ def open_source(
     bag with several. Raises InputError naming the file and the problem."""
     text = str(path)
     p = Path(path)
+    source = _open(text, p, topic, attitude or AttitudeOptions())
+    if topic is not None and isinstance(source, ScanFileSource):
+        raise InputError(f"a topic ({topic!r}) picks a bag's cloud; this input is scan files", p)
+    return source
+
+
+def _open(text: str, p: Path, topic: str | None, attitude: AttitudeOptions) -> ScanSource:
     if any(c in text for c in "*?[") and not p.exists():
         files = sorted(Path(m) for m in glob.glob(text))
         files = [f for f in files if f.is_file() and f.suffix.lower() in SCAN_FILE_SUFFIXES]
         if not files:
             raise InputError("no .pcd or .npz file matches this pattern", text)
-        return ScanFileSource(p, files, attitude or AttitudeOptions())
+        return ScanFileSource(p, files, attitude)
     if not p.exists():
         raise InputError("no such file or folder", p)
     if p.is_dir():
@@ -141,20 +148,20 @@ def open_source(
             if p.suffix == ".bag":  # rosbags takes any *.bag path for ROS1
                 raise InputError("a ROS2 bag folder must not be named *.bag; rename it", p)
 
-            return BagSource(p, "ros2", topic, attitude or AttitudeOptions())
+            return BagSource(p, "ros2", topic, attitude)
         files = _scan_files_in(p)
         if not files:
             raise InputError(
                 "folder is neither a ROS2 bag (no metadata.yaml) nor holds .pcd or .npz files", p
             )
-        return ScanFileSource(p, files, attitude or AttitudeOptions())
+        return ScanFileSource(p, files, attitude)
     suffix = p.suffix.lower()
     if suffix in BAG_SUFFIXES:
         from gpnav.ingest.bags import BagSource
 
-        return BagSource(p, BAG_SUFFIXES[suffix], topic, attitude or AttitudeOptions())
+        return BagSource(p, BAG_SUFFIXES[suffix], topic, attitude)
     if suffix in SCAN_FILE_SUFFIXES:
-        return ScanFileSource(p, [p], attitude or AttitudeOptions())
+        return ScanFileSource(p, [p], attitude)
     raise InputError(
         f"unknown format {p.suffix or '(no suffix)'!r} "
         "(known: .bag, .db3, .mcap, ROS2 bag folder, .pcd, .npz, folder or glob of scans)",
