@@ -178,11 +178,7 @@ class BinnedElevationMap:
     """
 
     def __init__(self, cfg: GpnavConfig) -> None:
-        b: BaselineConfig = cfg.baselines
-        if b.statistic not in STATISTICS:
-            raise ConfigError(
-                f"baselines.statistic: unknown {b.statistic!r} (known: {', '.join(STATISTICS)})"
-            )
+        b: BaselineConfig = cfg.baselines  # b.statistic is checked when the config loads
         self.cfg = cfg
         self.points: deque[np.ndarray] = deque(maxlen=max(int(b.memory_scans), 1))
         self.prior: np.ndarray | None = None  # fixed frame: the first scan's ground plane
