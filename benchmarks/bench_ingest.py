@@ -59,6 +59,32 @@ def main() -> None:
             f"preprocess {n} points (voxel {cfg.voxel_size_m} m, "
             f"outliers {cfg.outlier_neighbours}): {t * 1e3:.1f} ms -> {kept} points"
         )
+    _mcap_check(points, rng)
+
+
+def _mcap_check(points: np.ndarray, rng: np.random.Generator, frames: int = 100) -> None:
+    """The structural MCAP check gpnav runs before rosbags opens a bag, against reading it."""
+    import tempfile
+    from pathlib import Path
+
+    from gpnav.ingest.mcap import check_mcap
+    from gpnav.ingest.sources import open_source
+    from gpnav.ingest.writers import write_bag
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scans = [
+            Scan(points + rng.normal(0, 0.01, points.shape), 10**9 * (k + 1), roll=0.0, pitch=0.0)
+            for k in range(frames)
+        ]
+        bag = write_bag(Path(tmp) / "big_mcap", scans, kind="mcap")
+        storage = next(bag.glob("*.mcap"))
+        check = _median_s(lambda: check_mcap(storage))
+        read = _median_s(lambda: sum(len(s.points) for s in open_source(bag).scans()), repeats=3)
+        print(
+            f"check_mcap, {frames} VLP-16 frames ({storage.stat().st_size / 1e6:.0f} MB): "
+            f"{check * 1e3:.2f} ms; opening and decoding every frame {read * 1e3:.0f} ms "
+            f"({check / read * 100:.2f}%)"
+        )
 
 
 if __name__ == "__main__":

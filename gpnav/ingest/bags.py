@@ -86,8 +86,10 @@ class BagSource(ScanSource):
         self.path = path
         self.kind = kind
         self.options = options
-        for storage in [path] if path.suffix == ".mcap" else sorted(path.glob("*.mcap")):
+        for storage in _storage_files(path, ".mcap"):
             check_mcap(storage)  # rosbags allocates what a damaged record declares
+        for storage in _storage_files(path, ".db3"):
+            _check_db3(storage)
         with self._reader() as reader:
             try:
                 self.topics = {
@@ -366,6 +368,38 @@ class BagSource(ScanSource):
             "attitude_topics": self.attitude_topics,
             "position_source": self.position_source,
         }
+
+
+def _storage_files(path: Path, suffix: str) -> list[Path]:
+    return [path] if path.suffix == suffix else sorted(path.glob("*" + suffix))
+
+
+_DB3_BAD_ROWS = {
+    "topics": "SELECT id, name, type, serialization_format FROM topics WHERE typeof(id) != "
+    "'integer' OR typeof(name) != 'text' OR typeof(type) != 'text' OR "
+    "typeof(serialization_format) != 'text' LIMIT 1",
+    "messages": "SELECT id FROM messages WHERE typeof(topic_id) != 'integer' OR "
+    "typeof(timestamp) != 'integer' OR typeof(data) != 'blob' LIMIT 1",
+}
+
+
+def _check_db3(path: Path) -> None:
+    """The rows rosbags trusts in a ROS2 sqlite3 bag: topics with a name, a type and a format,
+    messages with an integer topic and stamp and a blob. A damaged page can turn any of them
+    into NULL or a number, which rosbags then sorts or decodes (a ``TypeError`` deep inside)."""
+    try:
+        con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    except sqlite3.Error as exc:
+        raise InputError(f"cannot read bag, corrupt or truncated ({_why(exc)})", path) from None
+    try:
+        for table, query in _DB3_BAD_ROWS.items():
+            row = con.execute(query).fetchone()
+            if row is not None:
+                raise InputError(f"cannot read bag, damaged {table} row {row!r}", path)
+    except sqlite3.Error as exc:
+        raise InputError(f"cannot read bag, corrupt or truncated ({_why(exc)})", path) from None
+    finally:
+        con.close()
 
 
 def _why(exc: BaseException) -> str:

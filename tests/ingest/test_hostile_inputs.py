@@ -91,7 +91,9 @@ def test_an_sqlite3_bag_with_a_damaged_page_is_an_input_error(tmp_path, scans):
             _read_all(path)
         except InputError as exc:
             messages.append(str(exc))
-    assert any("CorruptError" in m for m in messages), messages  # apsw's, from a message read
+    assert len(messages) >= 3, messages
+    assert any("malformed" in m for m in messages), messages  # sqlite's own verdict
+    assert any("damaged messages row" in m for m in messages), messages  # a NULL blob or topic
     assert all(m.startswith(str(path)) and "cannot read" in m for m in messages)
 
 
