@@ -175,6 +175,7 @@ def map_input(
     figures: bool = True,
     force: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    on_frame: Callable[[LocalMap], None] | None = None,
 ) -> MapRunResult:
     """Map every selected frame of the input at ``path`` into ``out_dir``.
 
@@ -185,7 +186,8 @@ def map_input(
     (no finite point, too few to fit) is recorded in the summary and the run goes on;
     ``InputError`` when no frame at all could be mapped, or when the input breaks mid-way
     (after the summary of what was done is written). ``progress(done, total)`` is called after
-    each frame.
+    each frame; ``on_frame(local_map)`` after each frame written (e.g. to plan on it while the
+    input is read: ``gpnav plan --frames``).
     """
     from gpnav.ingest.sources import open_source
 
@@ -194,7 +196,7 @@ def map_input(
     selection = _selection(source.count, frames, path)
     for folder in (out_dir, out_dir / "frames"):
         remove_temporaries(folder)
-    run = _Run(out_dir, cfg, figures, selection, progress)
+    run = _Run(out_dir, cfg, figures, selection, progress, on_frame)
     run.result = MapRunResult(out_dir, out_dir / "summary.json", len(selection))
     todo = _resume(run, force)
     read_error = _map_frames(run, source, todo) if todo else None
@@ -217,6 +219,7 @@ class _Run:
     figures: bool
     selection: range
     progress: Callable[[int, int], None] | None
+    on_frame: Callable[[LocalMap], None] | None = None
     result: MapRunResult = field(init=False)
     per_frame: list[dict[str, float]] = field(default_factory=list)  # stage times of each frame
     done: int = 0
@@ -295,6 +298,8 @@ def _save_frame(run: _Run, local_map: LocalMap, index: int) -> None:
         _write_panel(local_map, frame_path(run.out_dir, index, ".png"))
     run.per_frame.append(local_map.timings_s)
     run.result.written.append(index)
+    if run.on_frame is not None:
+        run.on_frame(local_map)
 
 
 def _write_summary(

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, parse_xy
+from gpnav_cli.common import cli_errors, console, finite, parse_xy
 
 if TYPE_CHECKING:
     from gpnav.evaluation.scenario import Scenario
@@ -55,6 +55,7 @@ def trial(
             "--apron",
             min=0.0,
             max=200.0,
+            callback=finite,
             help="Extend a --terrain by this many m on every side with its border heights.",
         ),
     ] = 0.0,
