@@ -396,6 +396,8 @@ def _check_db3(path: Path) -> None:
             row = con.execute(query).fetchone()
             if row is not None:
                 raise InputError(f"cannot read bag, damaged {table} row {row!r}", path)
+    except UnicodeDecodeError:
+        raise InputError("cannot read bag, damaged topics table (text not UTF-8)", path) from None
     except sqlite3.Error as exc:
         raise InputError(f"cannot read bag, corrupt or truncated ({_why(exc)})", path) from None
     finally:
