@@ -21,8 +21,6 @@ def mosaic(
         float | None,
         typer.Option(
             "--resolution",
-            min=0.01,
-            max=100.0,
             callback=finite,
             help="Cell size in m [default: the frames'].",
         ),
