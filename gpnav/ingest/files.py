@@ -6,6 +6,11 @@ sensor-to-fixed), ``position`` (3,) in the fixed frame, ``frame_id`` (str).
 
 PCD carries the attitude in its standard ``VIEWPOINT tx ty tz qw qx qy qz`` header line (the
 sensor pose); the identity viewpoint, Open3D's default, means "unknown". PCD files have no stamp.
+
+Neither reader trusts its file: a PCD header is checked against the file's size before Open3D
+reads it, an NPZ is read through ``gpnav.npzfile`` (headers against members, a size cap), and
+every array's dtype, shape and values are checked; anything wrong is an ``InputError`` naming
+the file and the problem.
 """
 
 from __future__ import annotations
