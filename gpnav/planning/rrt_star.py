@@ -80,7 +80,6 @@ class PlanResult:
     max_traversability: float  # max tau of the cells under the path's centre line (nan without)
     time_s: float
     seed: int
-    edge_parents: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def ok(self) -> bool:
@@ -89,36 +88,36 @@ class PlanResult:
 
 
 def _segment_cells(
-    grid: FootprintGrid, ax: np.ndarray, ay: np.ndarray, bx: float | np.ndarray, by, t: np.ndarray
+    grid: FootprintGrid, a: np.ndarray, b: complex | np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Cells and n_coll of segments a -> b sampled at fractions ``t`` (spacing <= resolution).
+    """Cells of segments a -> b sampled at fractions ``t``, and the worst n_coll of each.
 
-    Returns the flat cell index of every sample and its n_coll, both (k, len(t)). Two samples at
-    most one cell apart in x and in y may still cut the corner of a third cell when both indices
-    change; the n_coll of a sample therefore also takes the two cells of that corner, so every cell
-    the centre line passes is checked (conservative by at most one cell at such corners). End
-    points are clamped to the map's extent (in cell units), so every sample is inside it.
+    a (k,) and b (scalar or (k,)) are points in cell units, ``column + 0.5 + i (row + 0.5)`` as
+    complex numbers (``_to_cell_units``), so truncating the real and imaginary parts gives the
+    cell; they must lie in [0, W] x [0, H]. Returns the flat cell index of every sample
+    (k, len(t)) and the largest n_coll over each segment's samples (k,). Two samples at most one
+    cell apart in x and in y may still cut the corner of a third cell when both indices change;
+    the two cells of that corner count too, so every cell the centre line passes is checked
+    (conservative by at most one cell at such corners). The scalar walk of ``_Growth._extend``
+    applies the same rule sample by sample.
     """
-    g = grid.geometry
-    inv = 1.0 / g.resolution_m
-    au = np.minimum(np.maximum((ax - g.origin_xy[0]) * inv + 0.5, 0.0), g.width)
-    av = np.minimum(np.maximum((ay - g.origin_xy[1]) * inv + 0.5, 0.0), g.height)
-    bu = np.minimum(np.maximum((bx - g.origin_xy[0]) * inv + 0.5, 0.0), g.width)
-    bv = np.minimum(np.maximum((by - g.origin_xy[1]) * inv + 0.5, 0.0), g.height)
-    col = (au[:, None] + (bu - au)[:, None] * t).astype(np.int64)
-    row = (av[:, None] + (bv - av)[:, None] * t).astype(np.int64) * grid.stride
+    p = a[:, None] + (b - a)[:, None] * t
+    col = p.real.astype(np.int64)
+    row = p.imag.astype(np.int64) * grid.stride
     idx = row + col
-    counts = grid.counts
-    n_coll = counts[idx]
-    corner = np.maximum(counts[row[:, :-1] + col[:, 1:]], counts[row[:, 1:] + col[:, :-1]])
-    np.maximum(n_coll[:, 1:], corner, out=n_coll[:, 1:])
-    return idx, n_coll
+    cells = np.concatenate((idx, row[:, :-1] + col[:, 1:], row[:, 1:] + col[:, :-1]), axis=1)
+    return idx, grid.counts[cells].max(axis=1)
 
 
 def _segment_cost(
     grid: FootprintGrid, idx: np.ndarray, length_xy: np.ndarray, tau_weight: float
 ) -> np.ndarray:
-    """3D length along the terrain of segments sampled at ``idx`` (k, S), with the tau term."""
+    """Edge cost of segments sampled at ``idx`` (k, S) of planar length ``length_xy`` (k,), m.
+
+    The 3D length along the terrain (the samples lifted by the elevation map), times
+    ``1 + tau_weight * mean tau`` over the samples. The one cost of the tree, the goal connection
+    and the reported path.
+    """
     z = grid.elevation[idx]
     h = length_xy / (idx.shape[1] - 1)
     dz = z[:, 1:] - z[:, :-1]
@@ -133,56 +132,85 @@ def _samples_for(length_m: float, resolution_m: float) -> np.ndarray:
     return np.linspace(0.0, 1.0, max(int(math.ceil(length_m / (0.999 * resolution_m))), 1) + 1)
 
 
-def _check_segments(
-    grid: FootprintGrid, a: np.ndarray, b: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Feasibility (all n_coll = 0) and cost of segments a[i] -> b[i] of any length (k, 2)."""
+def tree_samples(planner: PlannerConfig, resolution_m: float) -> np.ndarray:
+    """The sample fractions of every tree edge: no edge is longer than ``max(step, near radius)``
+    (a new node is steered at most ``step_m`` from its nearest node, and choose-parent and rewire
+    join neighbours within the near radius), so one resampling serves them all."""
+    return _samples_for(max(float(planner.step_m), float(planner.near_radius_m)), resolution_m)
+
+
+def _to_cell_units(grid: FootprintGrid, xy: np.ndarray) -> np.ndarray:
+    """Points (k, 2) in m as complex cell units (``_segment_cells``), clamped to the map."""
+    g = grid.geometry
+    inv = 1.0 / g.resolution_m
+    u = np.clip((xy[:, 0] - g.origin_xy[0]) * inv + 0.5, 0.0, g.width)
+    v = np.clip((xy[:, 1] - g.origin_xy[1]) * inv + 0.5, 0.0, g.height)
+    return u + 1j * v
+
+
+def check_segments(
+    grid: FootprintGrid,
+    a: np.ndarray,
+    b: np.ndarray,
+    tau_weight: float,
+    t: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Feasibility (every n_coll = 0), cost and sampled cells of segments a[i] -> b[i] (k, 2), m.
+
+    ``t``: the sample fractions; by default enough for the longest segment. End points outside
+    the map are clamped to its extent.
+    """
     length = np.hypot(*(b - a).T)
-    t = _samples_for(float(length.max(initial=0.0)), grid.geometry.resolution_m)
-    idx, n_coll = _segment_cells(grid, a[:, 0], a[:, 1], b[:, 0], b[:, 1], t)
-    return (n_coll == 0).all(axis=1), idx
+    if t is None:
+        t = _samples_for(float(length.max(initial=0.0)), grid.geometry.resolution_m)
+    idx, worst = _segment_cells(grid, _to_cell_units(grid, a), _to_cell_units(grid, b), t)
+    return worst == 0, _segment_cost(grid, idx, length, tau_weight), idx
 
 
 class _Tree:
-    """Preallocated node arrays of one RRT* run."""
+    """Preallocated node arrays of one RRT* run.
+
+    Positions are kept as x, y in m, and as complex numbers (one subtraction and one absolute
+    value give every distance): ``q = x + i y``; ``q_near``, the same with the frontier nodes
+    moved far away, for the nearest query; and ``w``, in cell units, for the segment checks.
+    """
 
     def __init__(
         self, capacity: int, start_xy: np.ndarray, start_z: float, grid: FootprintGrid
     ) -> None:
         g = grid.geometry
-        self._to_u = (1.0 / g.resolution_m, 0.5 - g.origin_xy[0] / g.resolution_m)
-        self._to_v = (1.0 / g.resolution_m, 0.5 - g.origin_xy[1] / g.resolution_m)
+        inv = 1.0 / g.resolution_m
+        self._to_u = (inv, 0.5 - g.origin_xy[0] * inv)
+        self._to_v = (inv, 0.5 - g.origin_xy[1] * inv)
         self.x = np.empty(capacity)
         self.y = np.empty(capacity)
-        self.u = np.empty(capacity)  # x, y in cell units: int(u) is the column, int(v) the row
-        self.v = np.empty(capacity)
+        self.q = np.empty(capacity, dtype=complex)
+        self.w = np.empty(capacity, dtype=complex)  # int(w.real): the column, int(w.imag): row
         self.z = np.empty(capacity)
-        self.ex = np.full(capacity, _FAR)  # coordinates for the nearest query
-        self.ey = np.full(capacity, _FAR)
+        self.q_near = np.full(capacity, complex(_FAR, _FAR))  # the nearest query's positions
         self.cost = np.empty(capacity)
         self.parent = np.full(capacity, -1, dtype=np.int64)
         self.frontier = np.zeros(capacity, dtype=bool)
         self.children: dict[int, list[int]] = {}
-        self.x[0], self.y[0], self.z[0] = start_xy[0], start_xy[1], start_z
-        self.u[0], self.v[0] = self.cell_units(start_xy[0], start_xy[1])
-        self.ex[0], self.ey[0] = start_xy
-        self.cost[0] = 0.0
-        self.n = 1
+        self.n = 0
+        self.add(float(start_xy[0]), float(start_xy[1]), start_z, -1, 0.0, False)
 
-    def cell_units(self, x: float, y: float) -> tuple[float, float]:
-        """(x, y) in m as continuous (column, row) + 0.5, so truncation gives the cell."""
-        return x * self._to_u[0] + self._to_u[1], y * self._to_v[0] + self._to_v[1]
+    def cell_units(self, x: float, y: float) -> complex:
+        """(x, y) in m as ``column + 0.5 + i (row + 0.5)``, so truncation gives the cell."""
+        return complex(x * self._to_u[0] + self._to_u[1], y * self._to_v[0] + self._to_v[1])
 
     def add(self, x: float, y: float, z: float, parent: int, cost: float, frontier: bool) -> int:
         i = self.n
         self.x[i], self.y[i], self.z[i] = x, y, z
-        self.u[i], self.v[i] = self.cell_units(x, y)
+        self.q[i] = complex(x, y)
+        self.w[i] = self.cell_units(x, y)
         if not frontier:
-            self.ex[i], self.ey[i] = x, y
+            self.q_near[i] = self.q[i]
         self.frontier[i] = frontier
         self.parent[i] = parent
         self.cost[i] = cost
-        self.children.setdefault(parent, []).append(i)
+        if parent >= 0:
+            self.children.setdefault(parent, []).append(i)
         self.n += 1
         return i
 
@@ -220,111 +248,151 @@ def _goal_sample(geometry, goal: np.ndarray, goal_in_map: bool) -> np.ndarray:
     return centre + d * min(scale, 1.0)
 
 
+@dataclass
+class _Growth:
+    """The fixed inputs of one RRT* run, unpacked once for the iteration loop."""
+
+    grid: FootprintGrid
+    tree: _Tree
+    step_m: float
+    radius_max_m: float
+    gamma: float  # of the shrinking near radius
+    coll_max: int
+    tau_weight: float
+    t: np.ndarray  # sample fractions of every tree edge (``tree_samples``)
+    t_step: list[float]  # sample fractions of the scalar walk of a new segment
+    counts: list[int]  # grid.counts, as Python ints for the scalar walk
+    border: list[bool]
+    elevation: list[float]
+    edges: list[tuple[float, float, float]] = field(default_factory=list)
+
+    @classmethod
+    def start(cls, grid: FootprintGrid, tree: _Tree, planner: PlannerConfig) -> _Growth:
+        g = grid.geometry
+        xmin, xmax, ymin, ymax = g.extent_m
+        return cls(
+            grid=grid,
+            tree=tree,
+            step_m=float(planner.step_m),
+            radius_max_m=float(planner.near_radius_m),
+            gamma=2.0 * math.sqrt(1.5) * math.sqrt((xmax - xmin) * (ymax - ymin) / math.pi),
+            coll_max=int(planner.coll_max),
+            tau_weight=float(planner.traversability_cost),
+            t=tree_samples(planner, g.resolution_m),
+            t_step=_samples_for(float(planner.step_m), g.resolution_m).tolist(),
+            counts=grid.counts.tolist(),
+            border=grid.border.tolist(),
+            elevation=grid.elevation.tolist(),
+        )
+
+    def iterate(self, sx: float, sy: float) -> None:
+        """One RRT* iteration towards the sample (sx, sy): steer, extend, choose-parent, rewire."""
+        tree = self.tree
+        n = tree.n
+        d = np.abs(tree.q_near[:n] - complex(sx, sy))
+        i_near = int(d.argmin())
+        dn = float(d[i_near])
+        if dn < 1e-9:
+            return
+        qx, qy = float(tree.x[i_near]), float(tree.y[i_near])
+        f = self.step_m / dn if dn > self.step_m else 1.0
+        nx, ny = qx + (sx - qx) * f, qy + (sy - qy) * f
+        k = self._extend(i_near, qx, qy, nx, ny)
+        if k < 0:
+            return
+        rad = min(self.radius_max_m, self.gamma * math.sqrt(math.log(n + 1) / (n + 1)))
+        near, feasible, seg = self._neighbourhood(nx, ny, i_near, rad)
+        through = np.where(feasible & ~tree.frontier[near], tree.cost[near] + seg, np.inf)
+        jb = int(through.argmin())
+        c_new = float(through[jb])
+        is_frontier = self.border[k]
+        new = tree.add(nx, ny, self.elevation[k], int(near[jb]), c_new, is_frontier)
+        if not is_frontier:
+            self._rewire(new, c_new, near, feasible, seg, jb)
+
+    def _extend(self, i_near: int, qx: float, qy: float, nx: float, ny: float) -> int:
+        """The segment nearest -> new, sample by sample, with the corner cells between samples
+        (the rule of ``_segment_cells``, as a scalar walk: most iterations end here).
+
+        Returns the flat cell of the new node when the segment is traversable; -1 when it is
+        rejected, or when it ends in an edge node (recorded at the first sample whose footprint
+        holds more than ``coll_max`` blocked cells).
+        """
+        tree, counts, stride = self.tree, self.counts, self.grid.stride
+        w0 = complex(tree.w[i_near])
+        u0, v0 = w0.real, w0.imag
+        d = tree.cell_units(nx, ny) - w0
+        du, dv = d.real, d.imag
+        worst, pr, pc, k = 0, -1, -1, -1
+        for j, tj in enumerate(self.t_step):
+            c, r = int(u0 + du * tj), int(v0 + dv * tj)
+            k = r * stride + c
+            n_coll = counts[k]
+            if n_coll > self.coll_max:  # the footprint at this sample: an edge node here
+                self.edges.append((qx + (nx - qx) * tj, qy + (ny - qy) * tj, self.elevation[k]))
+                return -1
+            if j and r != pr and c != pc:  # a corner cell makes the segment untraversable only
+                n_coll = max(n_coll, counts[pr * stride + c], counts[r * stride + pc])
+            worst = max(worst, n_coll)
+            pr, pc = r, c
+        return k if worst == 0 else -1
+
+    def _neighbourhood(
+        self, nx: float, ny: float, i_near: int, rad: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nodes within ``rad`` of the new node (and the nearest one), whether each segment
+        node -> new is traversable, and its cost: all segments at once, by the shared routine."""
+        tree = self.tree
+        n = tree.n
+        dist = np.abs(tree.q[:n] - complex(nx, ny))
+        in_range = dist <= rad
+        in_range[i_near] = True
+        near = in_range.nonzero()[0]
+        w_new = tree.cell_units(nx, ny)
+        idx, worst = _segment_cells(self.grid, tree.w[near], w_new, self.t)
+        feasible = worst == 0
+        feasible[np.searchsorted(near, i_near)] = True  # decided by ``_extend``
+        seg = _segment_cost(self.grid, idx, dist[near], self.tau_weight)
+        return near, feasible, seg
+
+    def _rewire(
+        self,
+        new: int,
+        c_new: float,
+        near: np.ndarray,
+        feasible: np.ndarray,
+        seg: np.ndarray,
+        parent_slot: int,
+    ) -> None:
+        """Hang every neighbour that is cheaper to reach through ``new`` under it."""
+        tree = self.tree
+        better = feasible & (seg < tree.cost[near] - (c_new + 1e-12))
+        better[parent_slot] = False
+        for j in better.nonzero()[0].tolist():
+            tree.rewire(int(near[j]), new, c_new + float(seg[j]))
+
+
 def _grow(
     grid: FootprintGrid,
     tree: _Tree,
     goal_sample: np.ndarray,
     planner: PlannerConfig,
     rng: np.random.Generator,
-) -> tuple[list[tuple[float, float, float]], list[int]]:
-    """Run the RRT* iterations; returns the edge nodes and their parents.
+) -> list[tuple[float, float, float]]:
+    """Run the RRT* iterations on ``tree``; returns the edge nodes (x, y, z).
 
-    The segment from the nearest node decides edge / rejected / traversable / frontier with a
-    scalar walk over its samples (most iterations end there); choose-parent and rewire then check
-    every neighbour segment at once on the node arrays, in cell units.
+    The samples are drawn up front (uniform in the map, the goal with ``goal_bias``); each
+    iteration is ``_Growth.iterate``.
     """
-    g = grid.geometry
-    xmin, xmax, ymin, ymax = g.extent_m
+    xmin, xmax, ymin, ymax = grid.geometry.extent_m
     n_iter = int(planner.iterations)
     span = np.array([xmax - xmin, ymax - ymin]) * (1.0 - 1e-9)
     samples = rng.random((n_iter, 2)) * span + np.array([xmin, ymin])
-    biased = rng.random(n_iter) < planner.goal_bias
-    samples[biased] = goal_sample
-    step = float(planner.step_m)
-    radius_max = float(planner.near_radius_m)
-    t = _samples_for(max(step, radius_max), g.resolution_m)
-    t_step = _samples_for(step, g.resolution_m).tolist()
-    gamma = 2.0 * math.sqrt(1.5) * math.sqrt((xmax - xmin) * (ymax - ymin) / math.pi)
-    coll_max = int(planner.coll_max)
-    tau_weight = float(planner.traversability_cost)
-    stride = grid.stride
-    counts = grid.counts
-    counts_list = counts.tolist()
-    border_list = grid.border.tolist()
-    elevation_list = grid.elevation.tolist()
-    edges: list[tuple[float, float, float]] = []
-    edge_parents: list[int] = []
-    x, y, u, v, ex, ey, cost = tree.x, tree.y, tree.u, tree.v, tree.ex, tree.ey, tree.cost
+    samples[rng.random(n_iter) < planner.goal_bias] = goal_sample
+    growth = _Growth.start(grid, tree, planner)
     for sx, sy in samples.tolist():
-        n = tree.n
-        dx = ex[:n] - sx
-        dy = ey[:n] - sy
-        d2 = dx * dx + dy * dy
-        i_near = int(d2.argmin())
-        dn = math.sqrt(d2[i_near])
-        if dn < 1e-9:
-            continue
-        qx, qy = float(x[i_near]), float(y[i_near])
-        f = step / dn if dn > step else 1.0
-        nx, ny = qx + (sx - qx) * f, qy + (sy - qy) * f
-        nu, nv = tree.cell_units(nx, ny)
-        # the segment nearest -> new, sample by sample (with the corner cells between samples)
-        u0, v0 = float(u[i_near]), float(v[i_near])
-        du, dv = nu - u0, nv - v0
-        worst, first, pr, pc, k = 0, -1, -1, -1, 0
-        for j, tj in enumerate(t_step):
-            c, r = int(u0 + du * tj), int(v0 + dv * tj)
-            k = r * stride + c
-            n_coll = counts_list[k]
-            if n_coll > coll_max:  # the footprint at this sample: an edge node here
-                first = j
-                break
-            if j and r != pr and c != pc:  # a corner cell makes the segment untraversable only
-                n_coll = max(n_coll, counts_list[pr * stride + c], counts_list[r * stride + pc])
-            worst = max(worst, n_coll)
-            pr, pc = r, c
-        if first >= 0:
-            tj = t_step[first]
-            edges.append((qx + (nx - qx) * tj, qy + (ny - qy) * tj, elevation_list[k]))
-            edge_parents.append(i_near)
-            continue
-        if worst > 0:
-            continue
-        is_frontier = border_list[k]
-        # choose-parent and rewire over the neighbourhood, all segments at once
-        rad = min(radius_max, gamma * math.sqrt(math.log(n + 1) / (n + 1)))
-        ax = x[:n] - nx
-        ay = y[:n] - ny
-        da2 = ax * ax + ay * ay
-        in_range = da2 <= rad * rad
-        in_range[i_near] = True
-        near = in_range.nonzero()[0]
-        un, vn = u[near], v[near]
-        col = (un[:, None] + (nu - un)[:, None] * t).astype(np.int64)
-        row = (vn[:, None] + (nv - vn)[:, None] * t).astype(np.int64) * stride
-        idx = row + col
-        blocked = counts[idx].max(axis=1)
-        blocked += counts[row[:, :-1] + col[:, 1:]].max(axis=1)
-        blocked += counts[row[:, 1:] + col[:, :-1]].max(axis=1)
-        feasible = blocked == 0
-        feasible[np.searchsorted(near, i_near)] = True  # checked above
-        z = grid.elevation[idx]
-        h = np.sqrt(da2[near]) * (1.0 / (len(t) - 1))
-        dz = z[:, 1:] - z[:, :-1]
-        seg = np.sqrt((h * h)[:, None] + dz * dz).sum(axis=1)
-        if tau_weight:
-            seg *= 1.0 + tau_weight * grid.traversability[idx].mean(axis=1)
-        through = np.where(feasible & ~tree.frontier[near], cost[near] + seg, np.inf)
-        jb = int(through.argmin())
-        c_new = float(through[jb])
-        new = tree.add(nx, ny, elevation_list[k], int(near[jb]), c_new, is_frontier)
-        if is_frontier:
-            continue
-        better = feasible & (c_new + seg < cost[near] - 1e-12)
-        better[jb] = False
-        for j in better.nonzero()[0].tolist():
-            tree.rewire(int(near[j]), new, c_new + float(seg[j]))
-    return edges, edge_parents
+        growth.iterate(sx, sy)
+    return growth.edges
 
 
 def _connect_goal(
@@ -337,10 +405,8 @@ def _connect_goal(
     if cand.size == 0:
         return None
     a = np.stack([tree.x[cand], tree.y[cand]], axis=1)
-    feasible, idx = _check_segments(grid, a, np.broadcast_to(goal, a.shape))
-    total = np.where(
-        feasible, tree.cost[cand] + _segment_cost(grid, idx, d[cand], tau_weight), np.inf
-    )
+    feasible, cost, _ = check_segments(grid, a, np.broadcast_to(goal, a.shape), tau_weight)
+    total = np.where(feasible, tree.cost[cand] + cost, np.inf)
     best = int(total.argmin())
     return int(cand[best]) if np.isfinite(total[best]) else None
 
@@ -380,17 +446,17 @@ def select_subgoal(
 
 def _shortcut(grid: FootprintGrid, path: np.ndarray) -> np.ndarray:
     """Greedy shortcut over the footprint checks of ``grid``."""
-    return shortcut(path, lambda a, bs: _check_segments(grid, np.broadcast_to(a, bs.shape), bs)[0])
+    return shortcut(
+        path, lambda a, bs: check_segments(grid, np.broadcast_to(a, bs.shape), bs, 0.0)[0]
+    )
 
 
 def _path_metrics(grid: FootprintGrid, path: np.ndarray, tau_weight: float) -> tuple[float, float]:
     """Cost and max traversability under the centre line of a polyline (K, 2), K >= 1."""
     if len(path) < 2:
         return 0.0, float(grid.traversability[grid.flat_index(path[:, 0], path[:, 1])].max())
-    a, b = path[:-1], path[1:]
-    _, idx = _check_segments(grid, a, b)
-    cost = float(_segment_cost(grid, idx, np.hypot(*(b - a).T), tau_weight).sum())
-    return cost, float(grid.traversability[idx].max())
+    _, cost, idx = check_segments(grid, path[:-1], path[1:], tau_weight)
+    return float(cost.sum()), float(grid.traversability[idx].max())
 
 
 def plan_path(
@@ -441,9 +507,8 @@ def plan_path(
     )
     tree = _Tree(int(planner.iterations) + 1, start, start_z, grid)
     edges: list[tuple[float, float, float]] = []
-    edge_parents: list[int] = []
     if start_in_map and grid.counts[grid.flat_index(start[:1], start[1:])][0] == 0:
-        edges, edge_parents = _grow(grid, tree, _goal_sample(g, goal, goal_in_map), planner, rng)
+        edges = _grow(grid, tree, _goal_sample(g, goal, goal_in_map), planner, rng)
     n = tree.n
     nodes = np.stack([tree.x[:n], tree.y[:n], tree.z[:n]], axis=1)
     frontier_idx = np.flatnonzero(tree.frontier[:n])
@@ -499,5 +564,4 @@ def plan_path(
         max_traversability=max_tau,
         time_s=time.perf_counter() - t0,
         seed=seed,
-        edge_parents=np.asarray(edge_parents, dtype=np.int64),
     )

@@ -193,3 +193,73 @@ def test_bad_goal_is_an_input_error(planner, robot) -> None:
         plan_path(make_map(np.zeros((10, 10))), (math.nan, 0.0), planner, robot)
     with pytest.raises(InputError):
         plan_path(make_map(np.zeros((10, 10))), (1.0, 2.0, 3.0), planner, RobotProfile())
+
+
+def _rough_map():
+    """50 x 50: tau from 0 to 0.5 in waves, two blocked patches, elevation with a ramp and bumps."""
+    ys, xs = np.mgrid[0:50, 0:50] * 0.2 - 4.9
+    tau = 0.25 + 0.25 * np.sin(1.3 * xs) * np.cos(0.9 * ys)
+    tau[5:20, 30:36] = 1.0
+    tau[32:40, 8:25] = 1.0
+    m = make_map(tau)
+    m.layers["elevation"] = (0.2 * xs + 0.1 * np.sin(2.0 * ys)).astype(np.float32)
+    return m
+
+
+def test_every_node_cost_is_its_path_cost_by_the_shared_routine(robot) -> None:
+    """With a traversability cost the tree's stored costs equal the costs of the nodes' paths,
+    edge by edge, recomputed by the one segment routine (choose-parent and rewire included)."""
+    from gpnav.planning import rrt_star
+    from gpnav.planning.footprint import FootprintGrid
+
+    planner = PlannerConfig(iterations=1500, traversability_cost=2.0, shortcut=False)
+    m = _rough_map()
+    grid = FootprintGrid.build(
+        m.geometry, m["traversability"], m["elevation"], planner.tau_crit, 3, free_xy=(0.0, 0.0)
+    )
+    tree = rrt_star._Tree(planner.iterations + 1, np.zeros(2), 0.0, grid)
+    rrt_star._grow(grid, tree, np.array([4.0, 3.0]), planner, np.random.default_rng(7))
+    n = tree.n
+    assert n > 300
+    xy = np.stack([tree.x[:n], tree.y[:n]], axis=1)
+    parent = tree.parent[:n]
+    child = np.arange(1, n)
+    t = rrt_star.tree_samples(planner, m.geometry.resolution_m)
+    feasible, edge_cost, _ = rrt_star.check_segments(
+        grid, xy[parent[child]], xy[child], planner.traversability_cost, t
+    )
+    assert feasible.all()
+    recomputed = np.zeros(n)
+    for i in range(1, n):  # walk each node's chain to the root
+        j = i
+        while j > 0:
+            recomputed[i] += edge_cost[j - 1]
+            j = int(parent[j])
+    np.testing.assert_allclose(tree.cost[:n], recomputed, rtol=1e-9, atol=1e-9)
+    # the tau term is in play: the costs exceed the 3D lengths
+    _, length_3d, _ = rrt_star.check_segments(grid, xy[parent[child]], xy[child], 0.0, t)
+    assert (edge_cost > 1.2 * length_3d).mean() > 0.5
+
+
+def test_scalar_walk_of_extend_applies_the_rule_of_the_shared_routine(robot) -> None:
+    """``_extend`` (a scalar walk, for speed) and ``_segment_cells`` agree on random segments."""
+    from gpnav.planning import rrt_star
+    from gpnav.planning.footprint import FootprintGrid
+
+    planner = PlannerConfig(coll_max=100)  # no edge nodes: every segment is walked to its end
+    m = _rough_map()
+    grid = FootprintGrid.build(m.geometry, m["traversability"], m["elevation"], 0.6, 3)
+    tree = rrt_star._Tree(2, np.zeros(2), 0.0, grid)
+    growth = rrt_star._Growth.start(grid, tree, planner)
+    rng = np.random.default_rng(3)
+    t_step = np.asarray(growth.t_step)
+    walked, routine = [], []
+    for _ in range(400):
+        a = rng.uniform(-4.6, 4.6, 2)
+        b = a + rng.uniform(-0.35, 0.35, 2)
+        tree.x[0], tree.y[0] = a
+        tree.w[0] = tree.cell_units(*a)
+        walked.append(growth._extend(0, a[0], a[1], b[0], b[1]) >= 0)
+        routine.append(bool(rrt_star.check_segments(grid, a[None], b[None], 0.0, t_step)[0][0]))
+    assert walked == routine
+    assert 50 < sum(walked) < 350  # both outcomes were exercised
