@@ -6,8 +6,9 @@ Each is driven by the same trial loop, robot, controller, seeds and metrics as `
   grid (gpnav.mapping.binned) instead of the GP: what the GP buys, measured.
 - ``putn-like``: a re-implementation of the idea of PUTN (Jian et al. 2022), not PUTN itself: a
   global map of every scan of the trial, plane-fitting traversability and a path to the final
-  goal over it, replanned as the map grows (gpnav.mapping.global_map). It follows the first
-  ``horizon_m`` of each path and returns it as a sub-goal, so the trial replans near its end.
+  goal over it, replanned as the map grows (gpnav.mapping.global_map for the map,
+  gpnav.planning.global_plan for the path). It follows the first ``horizon_m`` of each path and
+  returns it as a sub-goal, so the trial replans near its end.
 - ``oracle``: the shortest safe path on the ground-truth terrain (gpnav.evaluation.oracle), the
   bound the others are measured against. It ignores the scans.
 
@@ -155,11 +156,8 @@ class PutnLikeMethod:
             finite_difference_slope,
             nearest_fill,
         )
-        from gpnav.mapping.global_map import (
-            GlobalElevationMap,
-            plan_global,
-            plane_fit_traversability,
-        )
+        from gpnav.mapping.global_map import GlobalElevationMap, plane_fit_traversability
+        from gpnav.planning.global_plan import plan_global
         from gpnav.traversability.features import step_height
 
         t0 = time.perf_counter()

@@ -10,11 +10,13 @@ when, over the window centred on it,
 - the step height ``max |z_i - z_centre|`` (the paper's step height, taken both up and down) is at
   most ``robot.step_crit_m``,
 
-and the whole window lies on the terrain. The path is an 8-connected Dijkstra search over safe
-cells (edge cost: the 3D length of the step), then shortened by line-of-sight shortcutting: from
-each kept vertex, jump to the farthest later vertex whose straight segment stays on safe cells
-(sampled every quarter cell), so the length is not inflated by 8-connectivity. ``length_m`` is
-the 3D length of that polyline along the true surface (sampled every 5 cm).
+and the whole window lies on the terrain. The path is gpnav's 8-connected grid search
+(``gpnav.planning.gridsearch``) over safe cells, edge cost the 3D length of the step; a diagonal
+step needs both cells beside it safe, so it never passes between two unsafe cells. It is then
+shortened by line-of-sight shortcutting: from each kept vertex, jump to the farthest later vertex
+whose straight segment stays on safe cells (sampled every quarter cell), so the length is not
+inflated by 8-connectivity. ``length_m`` is the 3D length of that polyline along the true surface
+(sampled every 5 cm).
 """
 
 from __future__ import annotations
@@ -23,16 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from gpnav.config import RobotProfile
 from gpnav.errors import InputError
 from gpnav.grid import GridGeometry
-from gpnav.planning.paths import shortcut as shortcut_polyline
+from gpnav.planning.gridsearch import shortcut_on_mask, shortest_grid_path
+from gpnav.planning.paths import segment_points
 from gpnav.simulation.terrain import Terrain
-
-_NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))  # half of the 8-neighbourhood; edges are symmetric
 
 
 @dataclass
@@ -99,25 +98,6 @@ def safety_map(terrain: Terrain, robot: RobotProfile, resolution_m: float = 0.2)
     return SafetyMap(safe, max_slope, step, z, geometry)
 
 
-def _segment_samples(a: np.ndarray, b: np.ndarray, spacing_m: float) -> np.ndarray:
-    """Points every ``spacing_m`` (at least both ends) on each segment a[i] -> b[i]: (N, S, 2)."""
-    length = np.linalg.norm(b - a, axis=-1)
-    s = max(2, int(np.ceil(length.max() / spacing_m)) + 1)
-    t = np.linspace(0.0, 1.0, s)
-    return a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
-
-
-def _visible(safety: SafetyMap, a: np.ndarray, bs: np.ndarray) -> np.ndarray:
-    """Whether each straight segment a -> bs[j] stays on safe cells."""
-    pts = _segment_samples(np.broadcast_to(a, bs.shape), bs, safety.geometry.resolution_m / 4)
-    return safety.is_safe_xy(pts).all(axis=1)
-
-
-def shortcut(safety: SafetyMap, path_xy: np.ndarray) -> np.ndarray:
-    """Line-of-sight shortcutting: keep a vertex only where no straight safe segment skips it."""
-    return shortcut_polyline(path_xy, lambda a, bs: _visible(safety, a, bs))
-
-
 def surface_length_m(terrain: Terrain, path_xy: np.ndarray, spacing_m: float = 0.05) -> float:
     """3D length (m) of the polyline ``path_xy`` draped on the true surface."""
     seg = np.linalg.norm(np.diff(path_xy, axis=0), axis=1)
@@ -147,43 +127,30 @@ def oracle_path(
     them); a start or goal outside the terrain is an ``InputError``.
     """
     safety = safety_map(terrain, robot, resolution_m)
-    start = np.asarray(start_xy, float)
-    goal = np.asarray(goal_xy, float)
-    _check_inside(safety, start, "start", terrain)
-    _check_inside(safety, goal, "goal", terrain)
-    if not (safety.is_safe_xy(start) and safety.is_safe_xy(goal)):
-        return None
-    h, w = safety.geometry.shape
-    index = np.arange(h * w).reshape(h, w)
-    rows, cols, costs = [], [], []
-    res = safety.geometry.resolution_m
-    for dr, dc in _NEIGHBOURS:
-        r0, r1 = max(0, -dr), h - max(0, dr)
-        c0, c1 = max(0, -dc), w - max(0, dc)
-        a = (slice(r0, r1), slice(c0, c1))
-        b = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
-        both = safety.safe[a] & safety.safe[b]
-        dz = safety.heights[b] - safety.heights[a]
-        cost = np.sqrt((res * np.hypot(dr, dc)) ** 2 + dz**2)
-        rows.append(index[a][both])
-        cols.append(index[b][both])
-        costs.append(cost[both])
-    rows_a, cols_a, costs_a = (np.concatenate(v) for v in (rows, cols, costs))
-    graph = coo_matrix((costs_a, (rows_a, cols_a)), shape=(h * w, h * w)).tocsr()
-    s_rc, g_rc = safety.geometry.world_to_cell(np.stack([start, goal]))
-    s_i, g_i = index[tuple(s_rc)], index[tuple(g_rc)]
-    dist, pred = dijkstra(graph, directed=False, indices=s_i, return_predecessors=True)
-    if not np.isfinite(dist[g_i]):
-        return None
-    chain = [g_i]
-    while chain[-1] != s_i:  # walks the path (K cells), not the grid
-        chain.append(pred[chain[-1]])
-    cells = np.array(chain[::-1])
-    centres = safety.geometry.cell_to_world(np.stack([cells // w, cells % w], axis=-1))
-    grid_path = (
-        np.vstack([start, centres[1:-1], goal]) if len(cells) > 1 else np.stack([start, goal])
+    _check_inside(safety, np.asarray(start_xy, float), "start", terrain)
+    _check_inside(safety, np.asarray(goal_xy, float), "goal", terrain)
+    return safe_path(safety, terrain, start_xy, goal_xy)
+
+
+def safe_path(
+    safety: SafetyMap,
+    terrain: Terrain,
+    start_xy: tuple[float, float],
+    goal_xy: tuple[float, float],
+) -> OraclePath | None:
+    """The shortest path over the safe cells of ``safety`` (module docstring), or None; its
+    length along the surface of ``terrain``."""
+    heights = safety.heights.ravel()
+
+    def length_3d(a: np.ndarray, b: np.ndarray, step_m: np.ndarray) -> np.ndarray:
+        return np.hypot(step_m, heights[b] - heights[a])
+
+    path, _ = shortest_grid_path(
+        safety.safe, safety.geometry, start_xy, goal_xy, edge_cost=length_3d, exact_ends=True
     )
-    path = shortcut(safety, grid_path)
+    if len(path) == 0:
+        return None
+    path = shortcut_on_mask(safety.safe, safety.geometry, path)
     return OraclePath(path, surface_length_m(terrain, path), safety.safe, safety.geometry)
 
 
@@ -198,7 +165,7 @@ def unsafe_fraction(
     safety = safety_map(terrain, robot, resolution_m)
     a = np.asarray(start_xy, float)[None]
     b = np.asarray(goal_xy, float)[None]
-    pts = _segment_samples(a, b, resolution_m / 4)[0]
+    pts = segment_points(a, b, resolution_m / 4)[0]
     return float(1.0 - safety.is_safe_xy(pts).mean())
 
 

@@ -1,10 +1,10 @@
-"""A global elevation map, plane-fitting traversability and a plan over it: putn-like.
+"""A global elevation map and plane-fitting traversability: the map of putn-like.
 
 A re-implementation of the idea of PUTN (Jian et al. 2022, "PUTN: A Plane-fitting based Uneven
 Terrain Navigation Framework"), not PUTN itself: every scan of a trial, moved into the fixed frame
 with the localisation's pose, is binned into one grid over the terrain's whole extent; a plane is
 fitted to the observed cells of the window around each cell; and a path to the final goal is
-searched over that map and replanned as it grows.
+searched over that map and replanned as it grows (gpnav.planning.global_plan).
 
 Traversability of a cell, from the least-squares plane z = a x + b y + c over the observed cells
 of its ``plane_window_cells`` window (needs ``min_plane_cells`` of them, else the cell is unknown):
@@ -17,30 +17,18 @@ of its ``plane_window_cells`` window (needs ``min_plane_cells`` of them, else th
                + w_s sparsity / sparsity_crit, 0, 1),
 
 and tau = 1 where inclination > slope_crit or roughness > roughness_crit (PUTN's hard limits).
-
-Planning (``plan_global``): 8-connected Dijkstra over cells whose planner footprint holds no
-blocked cell (assessed and tau > tau_crit); unknown cells are optimistic but penalised (a move
-into one costs ``1 + unknown_cost`` times its length), then line-of-sight shortcutting over the
-same cells.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from gpnav.config import BaselineConfig, RobotProfile
 from gpnav.errors import ConfigError
 from gpnav.grid import GridGeometry
-from gpnav.planning.footprint import blocked_count_image
-from gpnav.planning.paths import shortcut
-
-_MOVES = ((0, 1), (1, 0), (1, 1), (1, -1))  # half of the 8-neighbourhood; edges are symmetric
 
 
 class GlobalElevationMap:
@@ -148,93 +136,4 @@ def plane_fit_traversability(
         sparsity=sparsity,
         assessed=assessed,
         traversability=np.where(assessed, tau, nan),
-    )
-
-
-def _visible(mask: np.ndarray, geometry: GridGeometry, a: np.ndarray, bs: np.ndarray) -> np.ndarray:
-    """Whether each segment a -> bs[j] stays on ``mask`` cells (sampled every quarter cell)."""
-    length = np.linalg.norm(bs - a, axis=1)
-    s = max(2, int(math.ceil(length.max(initial=0.0) / (geometry.resolution_m / 4))) + 1)
-    t = np.linspace(0.0, 1.0, s)
-    pts = a[None, None, :] + t[None, :, None] * (bs - a)[:, None, :]
-    rc = geometry.world_to_cell(pts)
-    inside = geometry.contains(pts)
-    rc = np.where(inside[..., None], rc, 0)
-    return (inside & mask[rc[..., 0], rc[..., 1]]).all(axis=1)
-
-
-def shortcut_path(mask: np.ndarray, geometry: GridGeometry, path_xy: np.ndarray) -> np.ndarray:
-    """Line-of-sight shortcutting of a polyline (K, 2) over ``mask`` cells."""
-    return shortcut(path_xy, lambda a, bs: _visible(mask, geometry, a, bs))
-
-
-@dataclass
-class GlobalPlan:
-    """A path (K, 2, fixed frame, m) from the start to the goal, its cost, and the masks used."""
-
-    path_xy: np.ndarray
-    cost: float
-    plannable: np.ndarray  # H x W bool: footprint free of blocked cells
-    unknown: np.ndarray  # H x W bool: not assessed
-
-
-def plan_global(
-    tau: np.ndarray,
-    geometry: GridGeometry,
-    start_xy: tuple[float, float],
-    goal_xy: tuple[float, float],
-    tau_crit: float,
-    footprint_cells: int,
-    unknown_cost: float,
-) -> GlobalPlan | None:
-    """Shortest path to the goal over the global map (module docstring); None without one.
-
-    ``tau`` is H x W with NaN for unknown cells. The robot's own footprint counts as free.
-    """
-    unknown = ~np.isfinite(tau)
-    blocked = ~unknown & (tau > tau_crit)
-    start = np.asarray(start_xy, float)
-    goal = np.asarray(goal_xy, float)
-    if not geometry.contains(np.stack([start, goal])).all():
-        return None
-    (sr, sc), (gr, gc) = geometry.world_to_cell(np.stack([start, goal]))
-    lo = footprint_cells // 2
-    blocked[
-        max(sr - lo, 0) : sr - lo + footprint_cells, max(sc - lo, 0) : sc - lo + footprint_cells
-    ] = False
-    plannable = blocked_count_image(blocked, footprint_cells) == 0
-    if not (plannable[sr, sc] and plannable[gr, gc]):
-        return None
-    h, w = plannable.shape
-    index = np.arange(h * w).reshape(h, w)
-    penalty = 1.0 + unknown_cost * unknown
-    rows, cols, costs = [], [], []
-    for dr, dc in _MOVES:
-        r0, r1 = 0, h - dr
-        c0, c1 = max(0, -dc), w - max(0, dc)
-        a = (slice(r0, r1), slice(c0, c1))
-        b = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
-        ok = plannable[a] & plannable[b]
-        if dr and dc:
-            ok &= plannable[r0 + dr : r1 + dr, c0:c1] & plannable[r0:r1, c0 + dc : c1 + dc]
-        step = geometry.resolution_m * math.hypot(dr, dc)
-        cost = step * 0.5 * (penalty[a] + penalty[b])
-        rows.append(index[a][ok])
-        cols.append(index[b][ok])
-        costs.append(cost[ok])
-    graph = coo_matrix(
-        (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    ).tocsr()
-    s_i, g_i = int(index[sr, sc]), int(index[gr, gc])
-    dist, pred = dijkstra(graph, directed=False, indices=s_i, return_predecessors=True)
-    if not np.isfinite(dist[g_i]):
-        return None
-    chain = [g_i]
-    while chain[-1] != s_i:  # walks the path (K cells), not the grid
-        chain.append(int(pred[chain[-1]]))
-    cells = np.array(chain[::-1])
-    centres = geometry.cell_to_world(np.stack([cells // w, cells % w], axis=-1))
-    path = np.vstack([start, centres[1:-1], goal]) if len(cells) > 1 else np.stack([start, goal])
-    return GlobalPlan(
-        shortcut_path(plannable, geometry, path), float(dist[g_i]), plannable, unknown
     )

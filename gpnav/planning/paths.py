@@ -1,4 +1,4 @@
-"""Polyline helpers shared by every planner: resampling and line-of-sight shortcutting."""
+"""Polyline helpers shared by every planner: sampling, resampling, line-of-sight shortcutting."""
 
 from __future__ import annotations
 
@@ -8,6 +8,15 @@ from collections.abc import Callable
 import numpy as np
 
 Visible = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def segment_points(a: np.ndarray, b: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Points every ``spacing_m`` or closer (both ends included) on each segment a[i] -> b[i]
+    (N, 2): (N, S, 2), one count S for all, set by the longest segment."""
+    length = np.linalg.norm(b - a, axis=-1)
+    s = max(2, int(math.ceil(length.max(initial=0.0) / spacing_m)) + 1)
+    t = np.linspace(0.0, 1.0, s)
+    return a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
 
 
 def densify(path: np.ndarray, step_m: float) -> np.ndarray:

@@ -10,7 +10,8 @@ from gpnav.errors import ConfigError
 from gpnav.evaluation.methods import METHODS, make_method
 from gpnav.grid import GridGeometry
 from gpnav.mapping.binned import bin_elevation, fill_gaps, finite_difference_slope
-from gpnav.mapping.global_map import plan_global, plane_fit_traversability
+from gpnav.mapping.global_map import plane_fit_traversability
+from gpnav.planning.global_plan import plan_global
 from gpnav.simulation.terrain import Terrain
 
 GEOMETRY = GridGeometry.centred(4.0, 4.0, 0.2)  # 20 x 20 cells

@@ -96,3 +96,22 @@ def test_no_safe_path_and_bad_input() -> None:
     assert oracle_path(wall, (0.0, 0.0), (4.0, 0.0), robot) is None  # start on the cliff
     with pytest.raises(InputError, match="start .* outside"):
         oracle_path(wall, (-40.0, 0.0), (4.0, 0.0), robot)
+
+
+def test_a_diagonal_between_two_unsafe_cells_is_refused() -> None:
+    """Two safe halves that touch only at one corner, between two unsafe cells: no path. Open the
+    corner by one cell and the path goes through it, on safe cells all the way."""
+    from gpnav.evaluation.oracle import SafetyMap, safe_path
+
+    geometry = GridGeometry((20, 20), (0.0, 0.0), 0.2)
+    rows, cols = np.mgrid[0:20, 0:20]
+    safe = ((rows < 10) & (cols < 10)) | ((rows >= 10) & (cols >= 10))
+    zeros = np.zeros(geometry.shape)
+    safety = SafetyMap(safe, zeros, zeros, zeros, geometry)
+    flat = Terrain(zeros, geometry, "flat")
+    start, goal = (0.4, 0.4), (3.4, 3.4)
+    assert safe_path(safety, flat, start, goal) is None
+    safe[10, 9] = True  # one cell beside the corner: two orthogonal steps, no squeeze
+    safety = SafetyMap(safe, zeros, zeros, zeros, geometry)
+    path = safe_path(safety, flat, start, goal)
+    assert path is not None and safety.is_safe_xy(dense(path.path_xy)).all()
