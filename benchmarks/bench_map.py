@@ -22,13 +22,13 @@ import torch
 
 from gpnav.config import GpnavConfig, merge
 from gpnav.evaluation.accuracy import elevation_rmse, observed_cells
-from gpnav.grid import GridGeometry
+from gpnav.grid import GridGeometry, rotation_rpy
 from gpnav.ingest.preprocess import preprocess
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.pipeline import STAGES, grid_geometry, map_scan
 from gpnav.mapping.sgp import SGPElevationMap
-from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
 

@@ -2,6 +2,9 @@
 
 Row = y, column = x. ``origin_xy`` is the centre of cell (0, 0) in metres, ``resolution_m`` the
 cell size. A map centred on the robot has its origin at ``-(W - 1) / 2 * resolution``.
+
+The frames that go with it: rotations (scipy's ``Rotation``, one convention for all of gpnav)
+and the planar transforms between the fixed frame and a robot's levelled map frame.
 """
 
 from __future__ import annotations
@@ -72,10 +75,21 @@ class GridGeometry:
         )
 
 
+def rotation_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (3 x 3): sensor -> fixed frame (ROS convention)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_euler("xyz", [roll_rad, pitch_rad, yaw_rad]).as_matrix()
+
+
+def levelling_rotation(roll_rad: float, pitch_rad: float) -> np.ndarray:
+    """Ry(pitch) Rx(roll) (3 x 3): sensor frame -> gravity-aligned frame with the sensor's yaw."""
+    return rotation_rpy(roll_rad, pitch_rad, 0.0)
+
+
 def yaw_rotation(yaw_rad: float) -> np.ndarray:
     """The 3 x 3 rotation by ``yaw_rad`` about z: levelled map frame -> fixed frame."""
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return rotation_rpy(0.0, 0.0, yaw_rad)
 
 
 def world_to_map_xy(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ import numpy as np
 from gpnav.config import GpnavConfig
 from gpnav.errors import ConfigError, InputError
 from gpnav.evaluation.methods import MethodContext, MethodStep, register_method
-from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy
+from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy, yaw_rotation
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.paths import densify
@@ -84,14 +84,19 @@ class GridRrtMethod:
         self.model = BinnedElevationMap(cfg)
 
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
+        from gpnav.ingest.preprocess import preprocess
         from gpnav.planning.rrt_star import plan_path
 
         t0 = time.perf_counter()
         try:
-            local_map = self.model.update(scan, self.geometry)
+            points = preprocess(scan, self.cfg.preprocess, self.cfg.grid)
         except InputError as exc:  # no point left after cropping
             return MethodStep(None, None, time.perf_counter() - t0, 0.0, str(exc))
+        t_points = time.perf_counter()
+        local_map = self.model.update(scan, points, self.geometry)
         t1 = time.perf_counter()
+        local_map.timings_s["preprocess"] = t_points - t0
+        local_map.timings_s["total"] = t1 - t0
         plan = plan_path(
             local_map, goal_xy_map, self.cfg.planner, self.cfg.robot, start_xy=(0.0, 0.0), seed=seed
         )
@@ -151,14 +156,10 @@ class PutnLikeMethod:
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         from gpnav.config import to_dict
         from gpnav.ingest.preprocess import preprocess
-        from gpnav.mapping.binned import (
-            UNKNOWN_VARIANCE_M2,
-            finite_difference_slope,
-            nearest_fill,
-        )
+        from gpnav.mapping.binned import UNKNOWN_VARIANCE_M2, finite_difference_slope
         from gpnav.mapping.global_map import GlobalElevationMap, plane_fit_traversability
         from gpnav.planning.global_plan import plan_global
-        from gpnav.traversability.features import step_height
+        from gpnav.traversability.features import nearest_fill, traversability_layers
 
         t0 = time.perf_counter()
         pose = scan.pose
@@ -173,27 +174,22 @@ class PutnLikeMethod:
             points = preprocess(scan, self.cfg.preprocess, self.cfg.grid)
         except InputError:
             points = np.zeros((0, 3))  # nothing new: plan on the map as it is
-        c, s = math.cos(pose[5]), math.sin(pose[5])
-        to_world = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        to_world = yaw_rotation(float(pose[5]))
         self.global_map.add_points(points @ to_world.T + pose[:3])
         g = self.global_map.geometry
         elevation = self.global_map.elevation
         fit = plane_fit_traversability(elevation, g.resolution_m, self.cfg.robot, b)
-        observed = np.isfinite(elevation)
-        layers = {
-            "elevation": elevation,
-            "variance": np.where(observed, 0.0, UNKNOWN_VARIANCE_M2),
-            "slope": finite_difference_slope(elevation, g.resolution_m),
-            "flatness": fit.inclination_rad,
-            "step_height": np.where(
-                observed,
-                step_height(nearest_fill(elevation), self.cfg.robot.footprint_cells),
-                np.nan,
-            ),
-            "roughness": fit.roughness_m,
-            "sparsity": fit.sparsity,
-            "traversability": fit.traversability,
-        }
+        layers = traversability_layers(  # the paper's layers, with PUTN's plane fit for
+            elevation,  # flatness and traversability
+            finite_difference_slope(elevation, g.resolution_m),
+            np.where(np.isfinite(elevation), 0.0, UNKNOWN_VARIANCE_M2),
+            g.resolution_m,
+            self.cfg.robot,
+        )
+        layers["flatness"] = fit.inclination_rad
+        layers["roughness"] = fit.roughness_m
+        layers["sparsity"] = fit.sparsity
+        layers["traversability"] = fit.traversability
         t1 = time.perf_counter()
         plan = plan_global(
             fit.traversability,

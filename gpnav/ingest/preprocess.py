@@ -23,16 +23,8 @@ import numpy as np
 
 from gpnav.config import GridConfig, PreprocessConfig
 from gpnav.errors import InputError
+from gpnav.grid import levelling_rotation
 from gpnav.ingest.scan import Scan
-
-
-def levelling_rotation(roll_rad: float, pitch_rad: float) -> np.ndarray:
-    """Ry(pitch) Rx(roll) (3 x 3): sensor frame -> gravity-aligned frame with the sensor's yaw."""
-    cr, sr = np.cos(roll_rad), np.sin(roll_rad)
-    cp, sp = np.cos(pitch_rad), np.sin(pitch_rad)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    return ry @ rx
 
 
 def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarray:

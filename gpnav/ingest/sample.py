@@ -17,9 +17,9 @@ import numpy as np
 from gpnav import __version__
 from gpnav.atomic import write_json
 from gpnav.config import LidarConfig
-from gpnav.grid import GridGeometry
+from gpnav.grid import GridGeometry, rotation_rpy
 from gpnav.ingest.scan import Scan
-from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
 

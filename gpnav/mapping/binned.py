@@ -1,7 +1,8 @@
 """A plain binned elevation grid, as elevation-mapping systems build it: the grid-rrt baseline.
 
 No model: each cell's elevation is the mean (or max) of the levelled, cropped points that fall in
-it (the same ``preprocess`` as the GP map), and a cell no point falls in is unknown. What a robot
+it (the same ``preprocess`` as the GP map, done by the caller), and a cell no point falls in is
+unknown. What a robot
 would do without the GP's interpolation, so that ``grid-rrt`` measures what the GP buys.
 
 A single VLP-16 scan covers only about a quarter of a 10 m map at 0.2 m (measured on flat ground:
@@ -18,24 +19,27 @@ crop; every other cell stays unknown.
 Layers (the same names as the GP map): ``elevation`` (m, relative to the sensor, NaN unknown),
 ``variance`` (0 where known, ``UNKNOWN_VARIANCE_M2`` where unknown, so the uncertainty mask of
 ``traversability`` sets tau = 1 there), ``slope`` (finite differences where neighbours are known),
-``flatness``, ``step_height`` and ``traversability`` from gpnav.traversability.features.
+``flatness``, ``step_height`` and ``traversability`` from
+``gpnav.traversability.features.traversability_layers``.
 """
 
 from __future__ import annotations
 
 import time
 from collections import deque
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 
 from gpnav.config import BaselineConfig, GpnavConfig, to_dict
 from gpnav.errors import ConfigError
-from gpnav.grid import GridGeometry, yaw_rotation
-from gpnav.ingest.preprocess import levelling_rotation
-from gpnav.ingest.scan import Scan
+from gpnav.grid import GridGeometry, levelling_rotation, yaw_rotation
 from gpnav.mapping.local_map import LocalMap
-from gpnav.traversability.features import flatness, step_height, traversability
+from gpnav.traversability.features import traversability_layers
+
+if TYPE_CHECKING:
+    from gpnav.ingest.scan import Scan
 
 UNKNOWN_VARIANCE_M2 = 1.0  # sigma = 1 m on unknown cells, far above any robot's sigma_crit_m
 STATISTICS = ("mean", "max")
@@ -82,19 +86,6 @@ def fill_gaps(elevation_m: np.ndarray, max_cells: int) -> np.ndarray:
     return np.where(dist <= max_cells, z[ri, ci], np.nan)
 
 
-def nearest_fill(elevation_m: np.ndarray) -> np.ndarray:
-    """Every NaN cell takes the nearest known height (0 when none is known): an input for the
-    window filters that keeps unknown cells from spreading NaN into their known neighbours."""
-    z = np.asarray(elevation_m, dtype=np.float64)
-    known = np.isfinite(z)
-    if known.all():
-        return z.copy()
-    if not known.any():
-        return np.zeros_like(z)
-    _, (ri, ci) = ndimage.distance_transform_edt(~known, return_indices=True)
-    return z[ri, ci]
-
-
 def finite_difference_slope(elevation_m: np.ndarray, resolution_m: float) -> np.ndarray:
     """atan(|grad z|), rad, from finite differences where neighbours are known.
 
@@ -127,21 +118,13 @@ def finite_difference_slope(elevation_m: np.ndarray, resolution_m: float) -> np.
 def grid_layers(elevation_m: np.ndarray, geometry: GridGeometry, cfg: GpnavConfig) -> dict:
     """The map layers of a binned elevation grid (NaN = unknown); see the module docstring."""
     known = np.isfinite(elevation_m)
-    robot = cfg.robot
-    filled = nearest_fill(elevation_m)
-    variance = np.where(known, 0.0, UNKNOWN_VARIANCE_M2)
-    slope = finite_difference_slope(elevation_m, geometry.resolution_m)
-    flat = flatness(filled, geometry.resolution_m, robot.footprint_cells)
-    step = step_height(filled, robot.footprint_cells)
-    tau = traversability(np.where(known, slope, 0.0), flat, step, np.sqrt(variance), robot)
-    return {
-        "elevation": elevation_m,
-        "variance": variance,
-        "slope": slope,
-        "flatness": np.where(known, flat, np.nan),
-        "step_height": np.where(known, step, np.nan),
-        "traversability": tau,
-    }
+    return traversability_layers(
+        elevation_m,
+        finite_difference_slope(elevation_m, geometry.resolution_m),
+        np.where(known, 0.0, UNKNOWN_VARIANCE_M2),
+        geometry.resolution_m,
+        cfg.robot,
+    )
 
 
 def ground_plane_points(
@@ -204,13 +187,10 @@ class BinnedElevationMap:
         ground = ground_height_m(points, -robot.sensor_height_m)
         return ground_plane_points(roll, pitch, xy, ground)
 
-    def update(self, scan: Scan, geometry: GridGeometry) -> LocalMap:
-        """Add ``scan`` (raises InputError when no point survives preprocessing) and return the
-        local map on ``geometry`` centred on its sensor. Stage times in ``timings_s``."""
-        from gpnav.ingest.preprocess import preprocess
-
-        t0 = time.perf_counter()
-        points = preprocess(scan, self.cfg.preprocess, self.cfg.grid)
+    def update(self, scan: Scan, points: np.ndarray, geometry: GridGeometry) -> LocalMap:
+        """Add ``scan``, given as its levelled, cropped ``points`` (n, 3) (``preprocess``, same
+        configuration), and return the local map on ``geometry`` centred on its sensor. Stage
+        times in ``timings_s``: the caller adds its preprocessing."""
         pose = scan.pose
         t1 = time.perf_counter()
         if pose is None:  # no pose: this scan alone, in its own frame
@@ -239,10 +219,5 @@ class BinnedElevationMap:
             pose=pose,
             hyperparameters={"method": "binned", "statistic": statistic},
             config=to_dict(self.cfg),
-            timings_s={
-                "preprocess": t1 - t0,
-                "fit": t2 - t1,  # binning and fusion
-                "traversability": t3 - t2,
-                "total": t3 - t0,
-            },
+            timings_s={"fit": t2 - t1, "traversability": t3 - t2},  # fit: binning and fusion
         )

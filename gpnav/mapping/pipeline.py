@@ -28,12 +28,7 @@ from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.memory import PointMemory
 from gpnav.mapping.sgp import SGPElevationMap
-from gpnav.traversability.features import (
-    flatness,
-    slope_from_gradient,
-    step_height,
-    traversability,
-)
+from gpnav.traversability.features import slope_from_gradient, traversability_layers
 
 STAGES = ("preprocess", "fit", "predict", "traversability", "total")
 
@@ -70,21 +65,11 @@ def map_points(
     variance = variance.reshape(shape)
     slope = slope_from_gradient(gradient.reshape(*shape, 2))
     t2 = time.perf_counter()
-    robot = cfg.robot
-    flat = flatness(elevation, geometry.resolution_m, robot.footprint_cells)
-    step = step_height(elevation, robot.footprint_cells)
-    tau = traversability(slope, flat, step, np.sqrt(variance), robot)
+    layers = traversability_layers(elevation, slope, variance, geometry.resolution_m, cfg.robot)
     t3 = time.perf_counter()
     return LocalMap(
         geometry=geometry,
-        layers={
-            "elevation": elevation,
-            "variance": variance,
-            "slope": slope,
-            "flatness": flat,
-            "step_height": step,
-            "traversability": tau,
-        },
+        layers=layers,
         stamp_ns=stamp_ns,
         frame_index=frame_index,
         pose=pose,

@@ -29,8 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from gpnav.errors import InputError
-from gpnav.grid import GridGeometry
-from gpnav.simulation.lidar import rotation_rpy
+from gpnav.grid import GridGeometry, rotation_rpy
 from gpnav.simulation.terrain import Terrain
 
 MESH_SUFFIXES = (".dae", ".obj", ".stl", ".ply", ".off")
@@ -181,10 +180,10 @@ def _node_transform(node: ET.Element, ns: str) -> np.ndarray:
         elif tag == "scale":
             t[:3, :3] = np.diag(v)
         elif tag == "rotate":
+            from scipy.spatial.transform import Rotation
+
             axis = v[:3] / np.linalg.norm(v[:3])
-            a = np.deg2rad(v[3])
-            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-            t[:3, :3] = np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * k @ k
+            t[:3, :3] = Rotation.from_rotvec(axis * np.deg2rad(v[3])).as_matrix()
         else:
             continue
         m = m @ t

@@ -4,6 +4,9 @@ Windows are ``k x k`` cells centred on each cell (``k`` odd, the footprint m_del
 border a window is truncated to the cells inside the map: flatness fits its plane to those cells
 only and step height compares only those, so border cells are judged on less terrain rather than
 on invented values.
+
+``traversability_layers`` chains them into the named layers of a map, the one chain of every map
+gpnav builds (the GP map, the binned grid of grid-rrt, the global map of putn-like).
 """
 
 from __future__ import annotations
@@ -86,3 +89,51 @@ def traversability(
     )
     tau = np.clip(tau, 0.0, 1.0)
     return np.where(np.asarray(sigma_m) > robot.sigma_crit_m, 1.0, tau)
+
+
+def nearest_fill(elevation_m: np.ndarray) -> np.ndarray:
+    """Every NaN cell takes the nearest known height (0 when none is known): an input for the
+    window filters that keeps unknown cells from spreading NaN into their known neighbours."""
+    z = np.asarray(elevation_m, dtype=np.float64)
+    known = np.isfinite(z)
+    if known.all():
+        return z.copy()
+    if not known.any():
+        return np.zeros_like(z)
+    _, (ri, ci) = ndimage.distance_transform_edt(~known, return_indices=True)
+    return z[ri, ci]
+
+
+def traversability_layers(
+    elevation_m: np.ndarray,
+    slope_rad: np.ndarray,
+    variance_m2: np.ndarray,
+    resolution_m: float,
+    robot: RobotProfile,
+) -> dict[str, np.ndarray]:
+    """The layers ``elevation``, ``variance``, ``slope``, ``flatness``, ``step_height`` and
+    ``traversability`` (H x W each) of a map from its elevation, slope and variance.
+
+    Flatness and step height take the robot's ``footprint_cells`` window. Unknown cells (NaN
+    elevation) are filled with the nearest known height for the window filters, so they do not
+    spread NaN into their known neighbours, and get NaN flatness and step height; their slope
+    counts as 0 in tau, where the variance (large there) masks them through sigma_crit.
+    """
+    known = np.isfinite(elevation_m)
+    everywhere = bool(known.all())
+    filled = elevation_m if everywhere else nearest_fill(elevation_m)
+    flat = flatness(filled, resolution_m, robot.footprint_cells)
+    step = step_height(filled, robot.footprint_cells)
+    slope_in = slope_rad if everywhere else np.where(known, slope_rad, 0.0)
+    tau = traversability(slope_in, flat, step, np.sqrt(variance_m2), robot)
+    if not everywhere:
+        flat = np.where(known, flat, np.nan)
+        step = np.where(known, step, np.nan)
+    return {
+        "elevation": elevation_m,
+        "variance": variance_m2,
+        "slope": slope_rad,
+        "flatness": flat,
+        "step_height": step,
+        "traversability": tau,
+    }

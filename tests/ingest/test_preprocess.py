@@ -9,10 +9,10 @@ import pytest
 
 from gpnav.config import GridConfig, LidarConfig, PreprocessConfig
 from gpnav.errors import InputError
-from gpnav.grid import GridGeometry
+from gpnav.grid import GridGeometry, rotation_rpy
 from gpnav.ingest.preprocess import preprocess
 from gpnav.ingest.scan import Scan
-from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
 

@@ -9,8 +9,9 @@ import pytest
 import torch
 
 from gpnav.config import LidarConfig
+from gpnav.grid import rotation_rpy
 from gpnav.ingest.scan import Scan
-from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
 MakeScan = Callable[..., Scan]

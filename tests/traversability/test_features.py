@@ -10,9 +10,11 @@ from gpnav.errors import ConfigError
 from gpnav.grid import GridGeometry
 from gpnav.traversability.features import (
     flatness,
+    nearest_fill,
     slope_from_gradient,
     step_height,
     traversability,
+    traversability_layers,
 )
 
 GEOMETRY = GridGeometry.centred(10.0, 10.0, 0.2)
@@ -75,3 +77,32 @@ def test_traversability_uses_absolute_critical_values_and_the_mask() -> None:
     np.testing.assert_array_equal(traversability(zero, zero, zero, zero, robot), 0.0)
     # clipped to [0, 1]
     assert traversability(slope * 10, flat * 10, step * 10, sigma * 0, robot).max() == 1.0
+
+
+def test_traversability_layers_chain_the_terms_and_keep_unknown_cells_unknown() -> None:
+    robot = RobotProfile()
+    rng = np.random.default_rng(0)
+    z = np.cumsum(rng.normal(0, 0.02, (30, 40)), axis=1)
+    slope = np.abs(rng.normal(0, 0.1, z.shape))
+    variance = np.full(z.shape, 0.01)
+    layers = traversability_layers(z, slope, variance, 0.2, robot)
+    flat = flatness(z, 0.2, robot.footprint_cells)
+    step = step_height(z, robot.footprint_cells)
+    np.testing.assert_array_equal(layers["flatness"], flat)
+    np.testing.assert_array_equal(layers["step_height"], step)
+    np.testing.assert_array_equal(
+        layers["traversability"], traversability(slope, flat, step, np.sqrt(variance), robot)
+    )
+    # unknown cells: filled for the windows, NaN in flatness and step height, masked by variance
+    holes = z.copy()
+    holes[10:14, 5:9] = np.nan
+    var = np.where(np.isfinite(holes), 0.0, 1.0)
+    with_holes = traversability_layers(
+        holes, np.where(np.isfinite(holes), slope, np.nan), var, 0.2, robot
+    )
+    known = np.isfinite(holes)
+    assert np.isnan(with_holes["flatness"][~known]).all()
+    assert np.isnan(with_holes["step_height"][~known]).all()
+    assert (with_holes["traversability"][~known] == 1.0).all()
+    filled_step = step_height(nearest_fill(holes), robot.footprint_cells)
+    np.testing.assert_array_equal(with_holes["step_height"][known], filled_step[known])
