@@ -25,7 +25,7 @@ import numpy as np
 
 from gpnav.config import GpnavConfig
 from gpnav.errors import ConfigError, InputError
-from gpnav.evaluation.methods import MethodContext, MethodStep, register_method
+from gpnav.evaluation.method_step import MethodContext, MethodStep
 from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy, yaw_rotation
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
@@ -256,11 +256,3 @@ class OracleMethod:
         return MethodStep(
             None, path_plan(wp, True, found.length_m, t0, seed), 0.0, time.perf_counter() - t0
         )
-
-
-for _name, _factory in (
-    ("grid-rrt", GridRrtMethod),
-    ("putn-like", PutnLikeMethod),
-    ("oracle", OracleMethod),
-):
-    register_method(_name, _factory)

@@ -1,57 +1,28 @@
-"""Navigation methods a trial can run: a registry from a name to a mapper + planner strategy.
+"""Navigation methods a trial can run: the table ``METHODS`` from a name to a mapper + planner.
 
 A method turns one scan and the goal (map frame) into a ``MethodStep``: the local map it built
 and the plan on it. A trial makes one method object per trial (``make_method``), so state such as
-the warm-started elevation model lives in that object. Baselines register their own factory
-with ``register_method`` (gpnav/evaluation/baselines.py); a factory is called as
-``factory(cfg, context)`` with the ``MethodContext`` of the trial.
+the warm-started elevation model lives in that object. The table lists the paper's method
+(``gp-rrt``, here) and the baselines (gpnav/evaluation/baselines.py); each entry is called as
+``factory(cfg, context)`` with the ``MethodContext`` of the trial. ``check_method`` is the one
+check of a method name.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 from gpnav.config import GpnavConfig
 from gpnav.errors import ConfigError
+from gpnav.evaluation.baselines import GridRrtMethod, OracleMethod, PutnLikeMethod
+from gpnav.evaluation.method_step import Method, MethodContext, MethodStep
 from gpnav.grid import world_to_map_xy
 from gpnav.ingest.scan import Scan
-from gpnav.mapping.local_map import LocalMap
-from gpnav.planning.rrt_star import PlanResult
-from gpnav.simulation.terrain import Terrain
 
-
-@dataclass
-class MethodContext:
-    """What a trial tells a method beyond each scan (fixed frame, m): the ground-truth terrain
-    (for the oracle, and the extent of a global map), the start and the final goal."""
-
-    terrain: Terrain | None = None
-    start_xy: tuple[float, float] | None = None
-    goal_xy: tuple[float, float] | None = None
-
-
-@dataclass
-class MethodStep:
-    """What a method produced for one scan; ``local_map`` is None when mapping failed."""
-
-    local_map: LocalMap | None
-    plan: PlanResult | None
-    map_time_s: float
-    plan_time_s: float
-    error: str = ""
-
-
-class Method(Protocol):
-    """A mapper + planner: one call per scan that needs a plan."""
-
-    name: str
-
-    def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep: ...
+__all__ = ["METHODS", "Method", "MethodContext", "MethodStep", "check_method", "make_method"]
 
 
 class GpRrtMethod:
@@ -98,19 +69,22 @@ class GpRrtMethod:
 
 
 MethodFactory = Callable[[GpnavConfig, MethodContext], Method]
-METHODS: dict[str, MethodFactory] = {"gp-rrt": GpRrtMethod}
+METHODS: dict[str, MethodFactory] = {
+    "gp-rrt": GpRrtMethod,
+    "grid-rrt": GridRrtMethod,
+    "putn-like": PutnLikeMethod,
+    "oracle": OracleMethod,
+}
 
 
-def register_method(name: str, factory: MethodFactory) -> None:
-    """Make ``factory(cfg, context)`` available to trials as ``name``."""
-    METHODS[name] = factory
+def check_method(name: str, where: str = "") -> None:
+    """ConfigError unless ``name`` is in ``METHODS``; ``where`` prefixes the message."""
+    if name not in METHODS:
+        prefix = f"{where}: " if where else ""
+        raise ConfigError(f"{prefix}unknown method {name!r} (known: {', '.join(METHODS)})")
 
 
 def make_method(name: str, cfg: GpnavConfig, context: MethodContext | None = None) -> Method:
     """A fresh method object called ``name`` for one trial."""
-    if name not in METHODS:
-        raise ConfigError(f"unknown method {name!r} (known: {', '.join(sorted(METHODS))})")
+    check_method(name)
     return METHODS[name](cfg, context if context is not None else MethodContext())
-
-
-from gpnav.evaluation import baselines as _baselines  # noqa: E402, F401  (registers them)

@@ -147,10 +147,7 @@ def run_trial(
     goal = np.asarray(goal_xy, float)
     yaw0 = math.atan2(goal[1] - start[1], goal[0] - start[0])
     yaw0 += float(rng["jitter"].uniform(-1, 1)) * tc.start_jitter_yaw_rad
-    context = MethodContext(
-        terrain, (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))
-    )
-    strategy = make_method(method, cfg, context)
+    strategy = make_method(method, cfg, MethodContext(terrain))
     max_range = cfg.lidar.max_range_m
     if tc.sensor_max_range_m > 0:
         max_range = min(max_range, tc.sensor_max_range_m)

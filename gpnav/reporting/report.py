@@ -133,7 +133,7 @@ def resolve_terrain(spec: str | Path | None) -> Terrain | None:
 
 def _trial_terrain(run: TrialRun, cache: dict[str, Terrain | None]) -> Terrain | None:
     """The terrain a trial ran on: its summary's terrain file, else its environment."""
-    spec = run.summary.get("terrain") or run.summary.get("terrain_path") or run.summary.get("env")
+    spec = run.summary.get("terrain") or run.summary.get("env")
     if not spec:
         return None
     apron = float(run.summary.get("terrain_apron_m") or 0.0)

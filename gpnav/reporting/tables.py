@@ -192,17 +192,11 @@ def table_one(runs: list[TrialRun]) -> Table:
 
 
 def _oracle_length_from_summary(summary: dict[str, Any]) -> float:
-    """The ground-truth oracle's planned path length recorded in a trial summary, else NaN."""
-    for key in ("oracle_path_length_m", "oracle_length_m", "oracle_path_length"):
-        v = summary.get(key)
-        if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
-            return float(v)
-    oracle = summary.get("oracle")
-    if isinstance(oracle, dict):
-        for key in ("length_m", "path_length_m", "path_length"):
-            v = oracle.get(key)
-            if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
-                return float(v)
+    """The ground-truth oracle's planned path length that the runner records in a trial summary
+    (``oracle_length_m``), else NaN."""
+    v = summary.get("oracle_length_m")
+    if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
+        return float(v)
     return math.nan
 
 

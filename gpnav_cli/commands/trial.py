@@ -64,15 +64,14 @@ def trial(
 ) -> None:
     """Run N closed-loop trials; an interrupted run resumes with the trials it lacks."""
     from gpnav.errors import InputError
-    from gpnav.evaluation.methods import METHODS
+    from gpnav.evaluation.methods import check_method
     from gpnav.evaluation.scenario import resolve_scenario, run_folder
 
     methods = [m.strip() for m in method.split(",") if m.strip()]
     if not methods:
         raise InputError("--method: give at least one method name")
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:
-        raise InputError(f"--method: unknown method {unknown[0]!r} (known: {', '.join(METHODS)})")
+    for m in methods:
+        check_method(m, "--method")
     scenario = resolve_scenario(
         task=task,
         env=env,

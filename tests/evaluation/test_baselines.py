@@ -7,7 +7,7 @@ import pytest
 
 from gpnav.config import BaselineConfig, GpnavConfig, RobotProfile, merge
 from gpnav.errors import ConfigError
-from gpnav.evaluation.methods import METHODS, make_method
+from gpnav.evaluation.methods import METHODS, check_method, make_method
 from gpnav.grid import GridGeometry
 from gpnav.mapping.binned import bin_elevation, fill_gaps, finite_difference_slope
 from gpnav.mapping.global_map import plane_fit_traversability
@@ -84,9 +84,13 @@ def test_global_plan_goes_round_a_wall_and_through_unknown_cells() -> None:
     assert plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3, 1.0) is None
 
 
-def test_methods_are_registered_and_the_oracle_needs_a_terrain() -> None:
-    make_method("gp-rrt", GpnavConfig())  # imports and registers the baselines
-    assert {"gp-rrt", "grid-rrt", "putn-like", "oracle"} <= set(METHODS)
+def test_the_method_table_lists_every_method_and_the_oracle_needs_a_terrain() -> None:
+    assert list(METHODS) == ["gp-rrt", "grid-rrt", "putn-like", "oracle"]
+    assert make_method("grid-rrt", GpnavConfig()).name == "grid-rrt"
+    with pytest.raises(ConfigError, match="unknown method 'rrt' \\(known: gp-rrt, grid-rrt"):
+        make_method("rrt", GpnavConfig())
+    with pytest.raises(ConfigError, match="--method: unknown method 'x'"):
+        check_method("x", "--method")
     with pytest.raises(ConfigError):
         make_method("oracle", GpnavConfig())
 

@@ -105,7 +105,7 @@ def write_trial_run(
                 "method": ",".join(methods),
                 "localization": "gt",
                 "gpnav_version": "0.1.0",
-                "oracle_path_length_m": float(np.hypot(goal[0] - start[0], goal[1] - start[1])),
+                "oracle_length_m": float(np.hypot(goal[0] - start[0], goal[1] - start[1])),
                 "config": {"robot": {"roll_limit_rad": 0.524, "pitch_limit_rad": 0.785}},
             }
         )
