@@ -20,7 +20,7 @@ import gpytorch
 import numpy as np
 import torch
 
-from gpnav.config import GpnavConfig, merge
+from gpnav.config import GpnavConfig, LidarConfig, merge
 from gpnav.evaluation.accuracy import elevation_rmse, observed_cells
 from gpnav.grid import GridGeometry, rotation_rpy
 from gpnav.ingest.preprocess import preprocess
@@ -45,7 +45,7 @@ def rough_bowl(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def make_scans(count: int) -> tuple[Terrain, list[Scan]]:
     terrain = Terrain.from_function(rough_bowl, GridGeometry.centred(200.0, 200.0, 0.25), "bowl")
-    lidar = Lidar()
+    lidar = Lidar(LidarConfig(max_range_m=100.0))  # the VLP-16's full range
     scans = []
     for i in range(count):
         x, y, yaw = -2.0 + 0.35 * i, 1.0 + 0.1 * i, 0.3 + 0.04 * i

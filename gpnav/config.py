@@ -139,7 +139,10 @@ class LidarConfig:
     beams: int = 16
     vertical_fov_deg: float = 30.0  # beams spread over +-15 deg
     azimuth_samples: int = 1875
-    max_range_m: float = 100.0
+    # Rays are cast this far at most (a real VLP-16 reaches 100 m). The map keeps points within
+    # preprocess.max_range_m (5 m) horizontally: 6 m covers that up to 0.3 rad of tilt, and the
+    # trial casts no ray the map would drop.
+    max_range_m: float = 6.0
     min_range_m: float = 0.4
     range_noise_m: float = 0.0
     mount_height_m: float = 0.6  # above the robot base origin
@@ -158,9 +161,6 @@ class TrialConfig:
     min_replan_interval_s: float = 1.0  # simulated seconds between two planning attempts
     recovery_reverse_s: float = 2.0  # after a failed plan, back up this long before retrying
     recovery_speed_mps: float = 0.3  # 0 disables the recovery
-    # rays are cast this far at most (0: the lidar's own range). The map keeps points within
-    # preprocess.max_range_m (5 m) horizontally: 6 m covers that up to 0.3 rad of tilt.
-    sensor_max_range_m: float = 6.0
     tip_angle_rad: float = 1.2  # |roll| or |pitch| beyond this (or upside down): tipped over
     physics_hz: float = 240.0
     settle_s: float = 1.0  # let the robot settle on the ground before the clock starts
@@ -169,7 +169,9 @@ class TrialConfig:
     lateral_friction: float = 1.0
     rolling_friction: float = 0.01
     spinning_friction: float = 0.01
-    wheel_force_n: float = 80.0  # maximum torque of each wheel motor, N m
+    # maximum torque of each wheel motor, N m: the wheels are revolute joints, for which the
+    # "forces" limit of PyBullet's velocity motor is a torque
+    wheel_torque_nm: float = 80.0
     wheel_contact_stiffness: float = 1e6  # N/m; the URDF's soft 3e4 lets wheels sink and jam
     wheel_contact_damping: float = 1e4  # N s/m
     wheel_axial_friction_scale: float = 0.3  # friction along the axle, as a share of lateral:

@@ -29,7 +29,6 @@ noise, localisation noise, planner sampling) flows from ``seed`` through indepen
 from __future__ import annotations
 
 import bisect
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -148,10 +147,7 @@ def run_trial(
     yaw0 = math.atan2(goal[1] - start[1], goal[0] - start[0])
     yaw0 += float(rng["jitter"].uniform(-1, 1)) * tc.start_jitter_yaw_rad
     strategy = make_method(method, cfg, MethodContext(terrain))
-    max_range = cfg.lidar.max_range_m
-    if tc.sensor_max_range_m > 0:
-        max_range = min(max_range, tc.sensor_max_range_m)
-    lidar = Lidar(dataclasses.replace(cfg.lidar, max_range_m=max_range))
+    lidar = Lidar(cfg.lidar)
     # The LiDAR sees the raster the physics drives on (bilinear), not the analytic height
     # function: the same surface, and 10-20x faster to intersect.
     surface = Terrain(terrain.heights, terrain.geometry, terrain.name)

@@ -28,7 +28,11 @@ from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.memory import PointMemory
 from gpnav.mapping.sgp import SGPElevationMap
-from gpnav.traversability.features import slope_from_gradient, traversability_layers
+from gpnav.traversability.features import (
+    MAP_ROBOT_KEYS,
+    slope_from_gradient,
+    traversability_layers,
+)
 
 STAGES = ("preprocess", "fit", "predict", "traversability", "total")
 
@@ -137,14 +141,26 @@ def _stage_stats(per_frame: list[dict[str, float]]) -> dict[str, dict[str, float
     return stats
 
 
+def map_config(config: dict[str, Any]) -> dict[str, Any]:
+    """The part of a configuration (as ``to_dict`` gives it) that shapes a map: preprocess, grid,
+    sgp and the robot's ``MAP_ROBOT_KEYS``. Planner, controller, trial and the rest do not."""
+    robot = config.get("robot", {})
+    return {
+        "preprocess": config.get("preprocess"),
+        "grid": config.get("grid"),
+        "sgp": config.get("sgp"),
+        "robot": {k: robot.get(k) for k in MAP_ROBOT_KEYS},
+    }
+
+
 def _check_resumable(existing: Path, cfg: GpnavConfig) -> dict[str, float]:
-    """Timings of a frame written earlier; ConfigError if it was mapped with another config."""
+    """Timings of a frame written earlier; ConfigError if it was mapped with a configuration
+    whose map part (``map_config``) differs."""
     try:
         previous = LocalMap.load(existing)
     except InputError as exc:
         raise InputError(f"cannot resume over this frame; use --force ({exc})") from exc
-    current = to_dict(cfg)
-    if previous.config and previous.config != current:
+    if previous.config and map_config(previous.config) != map_config(to_dict(cfg)):
         raise ConfigError(
             f"{existing}: mapped with a different configuration; use --force to overwrite"
         )

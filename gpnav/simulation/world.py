@@ -165,7 +165,7 @@ class HuskyWorld:
             list(WHEEL_JOINTS),
             self._p.VELOCITY_CONTROL,
             targetVelocities=speeds.tolist(),
-            forces=[self.cfg.wheel_force_n] * 4,
+            forces=[self.cfg.wheel_torque_nm] * 4,
             physicsClientId=self.client,
         )
 

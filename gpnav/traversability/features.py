@@ -104,6 +104,19 @@ def nearest_fill(elevation_m: np.ndarray) -> np.ndarray:
     return z[ri, ci]
 
 
+# The robot's fields that ``traversability_layers`` reads: all of a robot that shapes a map.
+MAP_ROBOT_KEYS = (
+    "footprint_cells",
+    "slope_crit_rad",
+    "flatness_crit_rad",
+    "step_crit_m",
+    "sigma_crit_m",
+    "weight_slope",
+    "weight_flatness",
+    "weight_step",
+)
+
+
 def traversability_layers(
     elevation_m: np.ndarray,
     slope_rad: np.ndarray,

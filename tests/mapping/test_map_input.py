@@ -71,6 +71,13 @@ def test_sequence_writes_frames_summary_and_resumes(sequence: Path, tmp_path: Pa
 
     with pytest.raises(ConfigError, match="different configuration"):
         map_input(sequence, out, merge(CFG, {"sgp": {"inducing_points": 50}}), figures=False)
+    with pytest.raises(ConfigError, match="different configuration"):
+        map_input(sequence, out, merge(CFG, {"robot": {"sigma_crit_m": 0.2}}), figures=False)
+    # keys that do not shape the map (planner, trial, the robot's planner footprint) resume
+    other = {"planner": {"tau_crit": 0.5}, "trial": {"timeout_s": 9.0}}
+    other["robot"] = {"planner_footprint_cells": 5}
+    resumed = map_input(sequence, out, merge(CFG, other), figures=False)
+    assert resumed.skipped == [0, 1] and resumed.written == []
 
     forced = map_input(sequence, out, CFG, frames=slice(1, 2), figures=True, force=True)
     assert forced.written == [1] and forced.frame_count == 1

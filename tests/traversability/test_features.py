@@ -106,3 +106,11 @@ def test_traversability_layers_chain_the_terms_and_keep_unknown_cells_unknown() 
     assert (with_holes["traversability"][~known] == 1.0).all()
     filled_step = step_height(nearest_fill(holes), robot.footprint_cells)
     np.testing.assert_array_equal(with_holes["step_height"][known], filled_step[known])
+
+
+def test_map_robot_keys_are_robot_fields() -> None:
+    import dataclasses
+
+    from gpnav.traversability.features import MAP_ROBOT_KEYS
+
+    assert set(MAP_ROBOT_KEYS) <= {f.name for f in dataclasses.fields(RobotProfile)}
