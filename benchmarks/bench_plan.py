@@ -29,8 +29,8 @@ from gpnav.config import PlannerConfig, RobotProfile  # noqa: E402
 from gpnav.grid import GridGeometry  # noqa: E402
 from gpnav.mapping.local_map import LocalMap  # noqa: E402
 from gpnav.planning import plan_path  # noqa: E402
-from gpnav.planning.footprint import FootprintGrid  # noqa: E402
 from gpnav.planning.gridsearch import shortest_grid_path  # noqa: E402
+from gpnav.planning.rrt_star import planner_grid  # noqa: E402
 
 
 def random_map(cells: int, seed: int, resolution_m: float = 0.2) -> LocalMap:
@@ -47,14 +47,7 @@ def query(local_map: LocalMap, planner: PlannerConfig, robot: RobotProfile, seed
     """A start and goal (cell centres) joined by a footprint-feasible grid path at least 3 m long,
     with start and goal free; ``None`` when the map has none (a new map is drawn)."""
     g = local_map.geometry
-    grid = FootprintGrid.build(
-        g,
-        local_map["traversability"],
-        local_map["elevation"],
-        planner.tau_crit,
-        robot.planner_footprint_cells,
-    )
-    free = grid.free_mask()
+    free = planner_grid(local_map, planner, robot).free_mask()
     rng = np.random.default_rng(seed)
     cells = np.argwhere(free)
     if len(cells) < 2:

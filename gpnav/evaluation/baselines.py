@@ -156,10 +156,10 @@ class PutnLikeMethod:
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         from gpnav.config import to_dict
         from gpnav.ingest.preprocess import preprocess
-        from gpnav.mapping.binned import UNKNOWN_VARIANCE_M2, finite_difference_slope
+        from gpnav.mapping.binned import grid_layers
         from gpnav.mapping.global_map import GlobalElevationMap, plane_fit_traversability
         from gpnav.planning.global_plan import plan_global
-        from gpnav.traversability.features import nearest_fill, traversability_layers
+        from gpnav.traversability.features import nearest_fill
 
         t0 = time.perf_counter()
         pose = scan.pose
@@ -179,13 +179,7 @@ class PutnLikeMethod:
         g = self.global_map.geometry
         elevation = self.global_map.elevation
         fit = plane_fit_traversability(elevation, g.resolution_m, self.cfg.robot, b)
-        layers = traversability_layers(  # the paper's layers, with PUTN's plane fit for
-            elevation,  # flatness and traversability
-            finite_difference_slope(elevation, g.resolution_m),
-            np.where(np.isfinite(elevation), 0.0, UNKNOWN_VARIANCE_M2),
-            g.resolution_m,
-            self.cfg.robot,
-        )
+        layers = grid_layers(elevation, g, self.cfg)  # with PUTN's plane fit for flatness and tau
         layers["flatness"] = fit.inclination_rad
         layers["roughness"] = fit.roughness_m
         layers["sparsity"] = fit.sparsity

@@ -155,26 +155,11 @@ def safe_path(
 
 
 def unsafe_fraction(
-    terrain: Terrain,
-    start_xy: tuple[float, float],
-    goal_xy: tuple[float, float],
-    robot: RobotProfile,
-    resolution_m: float = 0.2,
+    safety: SafetyMap, start_xy: tuple[float, float], goal_xy: tuple[float, float]
 ) -> float:
-    """Fraction of the straight start-goal line (sampled every quarter cell) on unsafe cells."""
-    safety = safety_map(terrain, robot, resolution_m)
+    """Fraction of the straight start-goal line (sampled every quarter cell) on unsafe cells;
+    0 when it stays on safe cells all the way."""
     a = np.asarray(start_xy, float)[None]
     b = np.asarray(goal_xy, float)[None]
-    pts = segment_points(a, b, resolution_m / 4)[0]
+    pts = segment_points(a, b, safety.geometry.resolution_m / 4)[0]
     return float(1.0 - safety.is_safe_xy(pts).mean())
-
-
-def straight_line_safe(
-    terrain: Terrain,
-    start_xy: tuple[float, float],
-    goal_xy: tuple[float, float],
-    robot: RobotProfile,
-    resolution_m: float = 0.2,
-) -> bool:
-    """Whether the straight start-goal line stays on safe cells all the way."""
-    return unsafe_fraction(terrain, start_xy, goal_xy, robot, resolution_m) == 0.0

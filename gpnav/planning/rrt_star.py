@@ -459,6 +459,24 @@ def _path_metrics(grid: FootprintGrid, path: np.ndarray, tau_weight: float) -> t
     return float(cost.sum()), float(grid.traversability[idx].max())
 
 
+def planner_grid(
+    local_map: LocalMap,
+    planner: PlannerConfig,
+    robot: RobotProfile,
+    free_xy: tuple[float, float] | None = None,
+) -> FootprintGrid:
+    """The footprint tables of ``local_map`` that the planner checks (``planner.tau_crit``, the
+    robot's ``planner_footprint_cells``); ``free_xy``: where the robot's own footprint is free."""
+    return FootprintGrid.build(
+        local_map.geometry,
+        local_map["traversability"],
+        local_map["elevation"],
+        planner.tau_crit,
+        robot.planner_footprint_cells,
+        free_xy=free_xy,
+    )
+
+
 def plan_path(
     local_map: LocalMap,
     goal_xy: tuple[float, float],
@@ -491,13 +509,8 @@ def plan_path(
     if planner.iterations < 0 or planner.step_m <= 0 or robot.planner_footprint_cells < 1:
         raise InputError("planner needs iterations >= 0, step_m > 0 and a footprint >= 1 cell")
     g = local_map.geometry
-    grid = FootprintGrid.build(
-        g,
-        local_map["traversability"],
-        local_map["elevation"],
-        planner.tau_crit,
-        robot.planner_footprint_cells,
-        free_xy=tuple(start) if planner.clear_start_footprint else None,
+    grid = planner_grid(
+        local_map, planner, robot, tuple(start) if planner.clear_start_footprint else None
     )
     rng = np.random.default_rng(seed)
     goal_in_map = bool(g.contains(goal))

@@ -10,7 +10,6 @@ from gpnav.errors import InputError
 from gpnav.evaluation.oracle import (
     oracle_path,
     safety_map,
-    straight_line_safe,
     surface_length_m,
     unsafe_fraction,
 )
@@ -43,8 +42,7 @@ def test_task_straight_line_is_unsafe_and_a_safe_detour_exists(name: str) -> Non
     robot = env_robot(t.env)
     safety = safety_map(terrain, robot)
     assert safety.is_safe_xy(np.array(t.start_xy)) and safety.is_safe_xy(np.array(t.goal_xy))
-    assert not straight_line_safe(terrain, t.start_xy, t.goal_xy, robot)
-    assert unsafe_fraction(terrain, t.start_xy, t.goal_xy, robot) > 0.05
+    assert unsafe_fraction(safety, t.start_xy, t.goal_xy) > 0.05
     path = oracle_path(terrain, t.start_xy, t.goal_xy, robot)
     assert path is not None
     assert np.allclose(path.path_xy[0], t.start_xy) and np.allclose(path.path_xy[-1], t.goal_xy)
@@ -60,7 +58,7 @@ def test_flat_ground_path_is_the_straight_line() -> None:
     path = oracle_path(terrain, (-4.3, -3.1), (4.7, 2.9), robot)
     assert len(path.path_xy) == 2  # shortcutting removed every 8-connected corner
     assert path.length_m == pytest.approx(np.hypot(9.0, 6.0), rel=1e-9)
-    assert straight_line_safe(terrain, (-4.3, -3.1), (4.7, 2.9), robot)
+    assert unsafe_fraction(safety_map(terrain, robot), (-4.3, -3.1), (4.7, 2.9)) == 0.0
 
 
 def test_length_is_along_the_surface() -> None:
@@ -92,7 +90,7 @@ def test_no_safe_path_and_bad_input() -> None:
     )  # a 2 m cliff across the whole map at x = 0
     robot = RobotProfile()
     assert oracle_path(wall, (-4.0, 0.0), (4.0, 0.0), robot) is None
-    assert not straight_line_safe(wall, (-4.0, 0.0), (4.0, 0.0), robot)
+    assert unsafe_fraction(safety_map(wall, robot), (-4.0, 0.0), (4.0, 0.0)) > 0.0
     assert oracle_path(wall, (0.0, 0.0), (4.0, 0.0), robot) is None  # start on the cliff
     with pytest.raises(InputError, match="start .* outside"):
         oracle_path(wall, (-40.0, 0.0), (4.0, 0.0), robot)

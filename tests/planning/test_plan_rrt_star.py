@@ -210,13 +210,10 @@ def test_every_node_cost_is_its_path_cost_by_the_shared_routine(robot) -> None:
     """With a traversability cost the tree's stored costs equal the costs of the nodes' paths,
     edge by edge, recomputed by the one segment routine (choose-parent and rewire included)."""
     from gpnav.planning import rrt_star
-    from gpnav.planning.footprint import FootprintGrid
 
     planner = PlannerConfig(iterations=1500, traversability_cost=2.0, shortcut=False)
     m = _rough_map()
-    grid = FootprintGrid.build(
-        m.geometry, m["traversability"], m["elevation"], planner.tau_crit, 3, free_xy=(0.0, 0.0)
-    )
+    grid = rrt_star.planner_grid(m, planner, robot, free_xy=(0.0, 0.0))
     tree = rrt_star._Tree(planner.iterations + 1, np.zeros(2), 0.0, grid)
     rrt_star._grow(grid, tree, np.array([4.0, 3.0]), planner, np.random.default_rng(7))
     n = tree.n
@@ -244,11 +241,10 @@ def test_every_node_cost_is_its_path_cost_by_the_shared_routine(robot) -> None:
 def test_scalar_walk_of_extend_applies_the_rule_of_the_shared_routine(robot) -> None:
     """``_extend`` (a scalar walk, for speed) and ``_segment_cells`` agree on random segments."""
     from gpnav.planning import rrt_star
-    from gpnav.planning.footprint import FootprintGrid
 
     planner = PlannerConfig(coll_max=100)  # no edge nodes: every segment is walked to its end
     m = _rough_map()
-    grid = FootprintGrid.build(m.geometry, m["traversability"], m["elevation"], 0.6, 3)
+    grid = rrt_star.planner_grid(m, planner, robot)
     tree = rrt_star._Tree(2, np.zeros(2), 0.0, grid)
     growth = rrt_star._Growth.start(grid, tree, planner)
     rng = np.random.default_rng(3)

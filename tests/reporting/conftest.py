@@ -9,22 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from gpnav.evaluation.runner import FIRST_COLUMNS
 from gpnav.grid import GridGeometry
 from gpnav.mapping.local_map import LocalMap
 
-COLUMNS = [
-    "trial",
-    "seed",
+COLUMNS = [  # as the runner writes trials.csv: its first columns, then the rest
+    *FIRST_COLUMNS,
     "method",
     "localization",
-    "success",
-    "end_reason",
-    "time_s",
-    "v_avg",
-    "path_length",
-    "max_roll",
-    "max_pitch",
-    "replans",
     "map_time_median_s",
     "plan_time_median_s",
     "physics_time_s",
