@@ -191,6 +191,7 @@ class _Tree:
         self.cost = np.empty(capacity)
         self.parent = np.full(capacity, -1, dtype=np.int64)
         self.frontier = np.zeros(capacity, dtype=bool)
+        self.extendable = np.ones(capacity, dtype=bool)  # not frontier: may be a parent
         self.children: dict[int, list[int]] = {}
         self.n = 0
         self.add(float(start_xy[0]), float(start_xy[1]), start_z, -1, 0.0, False)
@@ -207,6 +208,7 @@ class _Tree:
         if not frontier:
             self.q_near[i] = self.q[i]
         self.frontier[i] = frontier
+        self.extendable[i] = not frontier
         self.parent[i] = parent
         self.cost[i] = cost
         if parent >= 0:
@@ -302,13 +304,14 @@ class _Growth:
             return
         rad = min(self.radius_max_m, self.gamma * math.sqrt(math.log(n + 1) / (n + 1)))
         near, feasible, seg = self._neighbourhood(nx, ny, i_near, rad)
-        through = np.where(feasible & ~tree.frontier[near], tree.cost[near] + seg, np.inf)
+        cost_near = tree.cost[near]
+        through = np.where(feasible & tree.extendable[near], cost_near + seg, np.inf)
         jb = int(through.argmin())
         c_new = float(through[jb])
         is_frontier = self.border[k]
         new = tree.add(nx, ny, self.elevation[k], int(near[jb]), c_new, is_frontier)
         if not is_frontier:
-            self._rewire(new, c_new, near, feasible, seg, jb)
+            self._rewire(new, c_new, near, cost_near, feasible, seg, jb)
 
     def _extend(self, i_near: int, qx: float, qy: float, nx: float, ny: float) -> int:
         """The segment nearest -> new, sample by sample, with the corner cells between samples
@@ -333,7 +336,8 @@ class _Growth:
                 return -1
             if j and r != pr and c != pc:  # a corner cell makes the segment untraversable only
                 n_coll = max(n_coll, counts[pr * stride + c], counts[r * stride + pc])
-            worst = max(worst, n_coll)
+            if n_coll > worst:
+                worst = n_coll
             pr, pc = r, c
         return k if worst == 0 else -1
 
@@ -360,16 +364,17 @@ class _Growth:
         new: int,
         c_new: float,
         near: np.ndarray,
+        cost_near: np.ndarray,
         feasible: np.ndarray,
         seg: np.ndarray,
         parent_slot: int,
     ) -> None:
-        """Hang every neighbour that is cheaper to reach through ``new`` under it."""
-        tree = self.tree
-        better = feasible & (seg < tree.cost[near] - (c_new + 1e-12))
+        """Hang every neighbour that is cheaper to reach through ``new`` under it (``cost_near``:
+        the neighbours' costs before)."""
+        better = feasible & (seg < cost_near - (c_new + 1e-12))
         better[parent_slot] = False
         for j in better.nonzero()[0].tolist():
-            tree.rewire(int(near[j]), new, c_new + float(seg[j]))
+            self.tree.rewire(int(near[j]), new, c_new + float(seg[j]))
 
 
 def _grow(
