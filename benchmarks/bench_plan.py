@@ -8,15 +8,22 @@
    (8-connected Dijkstra over the cells whose footprint holds no blocked cell), median over 20
    random maps. Target: <= 1.10.
 
+3. With ``--against FILE``: another version of ``gpnav/planning/rrt_star.py`` (e.g. main's, from
+   ``git show main:gpnav/planning/rrt_star.py > /tmp/rrt_star_main.py``) timed against this tree's
+   in the same run, runs interleaved on the same maps and seeds, so a loaded machine slows both
+   alike; the ratio is the figure to read.
+
 Run: ``python benchmarks/bench_plan.py`` (``--quick`` for a smoke run). Single-threaded numpy.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import os
 import statistics
+import sys
 import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -150,13 +157,7 @@ def bench_speed(repeats: int) -> list[dict]:
     rows = []
     for cells in (50, 100):
         planner = PlannerConfig(iterations=1000)
-        m, seed = random_map(cells, 7), 7
-        q = query(m, planner, robot, seed)
-        while q is None:
-            seed += 1
-            m = random_map(cells, seed)
-            q = query(m, planner, robot, seed)
-        start, goal, _ = q
+        m, start, goal = speed_map(cells, planner, robot)
         fast = []
         for r in range(repeats):
             t0 = time.perf_counter()
@@ -182,6 +183,62 @@ def bench_speed(repeats: int) -> list[dict]:
     return rows
 
 
+def speed_map(cells: int, planner: PlannerConfig, robot: RobotProfile):
+    """The speed benchmark's map of ``cells`` x ``cells`` and its query (start, goal)."""
+    m, seed = random_map(cells, 7), 7
+    q = query(m, planner, robot, seed)
+    while q is None:
+        seed += 1
+        m = random_map(cells, seed)
+        q = query(m, planner, robot, seed)
+    return m, q[0], q[1]
+
+
+def bench_against(path: str, repeats: int) -> list[dict]:
+    """Iterations per second of this tree's ``plan_path`` and of the one in ``path``,
+    interleaved run by run; in how many runs both grew the same tree (same parents, nodes to
+    1e-12 m; a tie between two equally cheap parents can fall either way with the last bit of a
+    distance) and found a path of the same cost (to 1e-9)."""
+    spec = importlib.util.spec_from_file_location("rrt_star_other", path)
+    other = importlib.util.module_from_spec(spec)
+    sys.modules["rrt_star_other"] = other
+    spec.loader.exec_module(other)
+    robot = RobotProfile()
+    rows = []
+    for cells in (50, 100):
+        for tau_weight in (0.0, 2.0):
+            planner = PlannerConfig(iterations=1000, traversability_cost=tau_weight)
+            m, start, goal = speed_map(cells, planner, robot)
+            times: dict[str, list[float]] = {"this": [], "other": []}
+            same, same_cost = 0, 0
+            for r in range(repeats):
+                plans = {}
+                for name, fn in (("other", other.plan_path), ("this", plan_path)):
+                    t0 = time.perf_counter()
+                    plans[name] = fn(m, tuple(goal), planner, robot, start_xy=tuple(start), seed=r)
+                    times[name].append(time.perf_counter() - t0)
+                a, b = plans["this"], plans["other"]
+                same += bool(
+                    a.tree_size == b.tree_size
+                    and np.array_equal(a.parents, b.parents)
+                    and np.allclose(a.nodes, b.nodes, atol=1e-12)
+                )
+                same_cost += bool(math.isclose(a.cost, b.cost, rel_tol=1e-9))
+            ips = {k: planner.iterations / statistics.median(v) for k, v in times.items()}
+            rows.append(
+                {
+                    "map": f"{cells}x{cells}",
+                    "tau_weight": tau_weight,
+                    "this_ips": ips["this"],
+                    "other_ips": ips["other"],
+                    "ratio": ips["this"] / ips["other"],
+                    "same": f"{same}/{repeats}",
+                    "same_cost": f"{same_cost}/{repeats}",
+                }
+            )
+    return rows
+
+
 def bench_quality(maps: int, iterations: int, shortcut: bool) -> list[float]:
     robot = RobotProfile()
     planner = PlannerConfig(iterations=iterations, shortcut=shortcut)
@@ -204,8 +261,22 @@ def bench_quality(maps: int, iterations: int, shortcut: bool) -> list[float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="few repeats and maps")
+    parser.add_argument("--against", metavar="FILE", help="another rrt_star.py to time against")
     args = parser.parse_args()
     repeats, maps = (3, 5) if args.quick else (9, 20)
+    if args.against:
+        print(f"RRT* speed, this tree against {args.against} (1,000 iterations, median of runs)")
+        print(
+            f"{'map':>8} {'tau w':>6} {'this it/s':>10} {'other it/s':>11} {'ratio':>6} "
+            "same tree  same cost"
+        )
+        for row in bench_against(args.against, 3 * repeats):
+            print(
+                f"{row['map']:>8} {row['tau_weight']:>6.1f} {row['this_ips']:>10.0f} "
+                f"{row['other_ips']:>11.0f} {row['ratio']:>6.2f} {row['same']:>9} "
+                f"{row['same_cost']:>10}"
+            )
+        return
     print("RRT* speed (1,000 iterations, 3x3 footprint, median of runs)")
     print(f"{'map':>8} {'ms/1000 it':>11} {'it/s':>9} {'naive it/s':>11} {'speed-up':>9}")
     for row in bench_speed(repeats):

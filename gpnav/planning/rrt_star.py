@@ -371,7 +371,7 @@ class _Growth:
     ) -> None:
         """Hang every neighbour that is cheaper to reach through ``new`` under it (``cost_near``:
         the neighbours' costs before)."""
-        better = feasible & (seg < cost_near - (c_new + 1e-12))
+        better = feasible & (c_new + seg < cost_near - 1e-12)
         better[parent_slot] = False
         for j in better.nonzero()[0].tolist():
             self.tree.rewire(int(near[j]), new, c_new + float(seg[j]))
