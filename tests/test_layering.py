@@ -42,6 +42,21 @@ def test_core_imports_no_io_simulation_or_plotting(module: str) -> None:
     assert _loaded(f"import {module}", ("rosbags", "open3d", *NOT_IN_CORE)) == []
 
 
+@pytest.mark.parametrize(
+    ("module", "foreign"),
+    [
+        ("gpnav.mapping.binned", "gpnav.ingest.preprocess"),  # a map, not a reader
+        ("gpnav.mapping.global_map", "gpnav.planning"),  # a map, not a planner
+        ("gpnav.evaluation.baselines", "gpnav.evaluation.methods"),  # the table imports them
+    ],
+)
+def test_modules_do_not_reach_across_layers(module: str, foreign: str) -> None:
+    loaded = f"[m for m in sys.modules if m.startswith({foreign!r})]"
+    code = f"import sys\nimport {module}\nprint(','.join({loaded}))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
 CALLS = """
 import numpy as np
 from gpnav.config import GpnavConfig
