@@ -299,11 +299,12 @@ class _Growth:
         qx, qy = float(tree.x[i_near]), float(tree.y[i_near])
         f = self.step_m / dn if dn > self.step_m else 1.0
         nx, ny = qx + (sx - qx) * f, qy + (sy - qy) * f
-        k = self._extend(i_near, qx, qy, nx, ny)
+        w_new = tree.cell_units(nx, ny)
+        k = self._extend(i_near, qx, qy, nx, ny, w_new)
         if k < 0:
             return
         rad = min(self.radius_max_m, self.gamma * math.sqrt(math.log(n + 1) / (n + 1)))
-        near, feasible, seg = self._neighbourhood(nx, ny, i_near, rad)
+        near, feasible, seg = self._neighbourhood(nx, ny, w_new, i_near, rad)
         cost_near = tree.cost[near]
         through = np.where(feasible & tree.extendable[near], cost_near + seg, np.inf)
         jb = int(through.argmin())
@@ -313,7 +314,9 @@ class _Growth:
         if not is_frontier:
             self._rewire(new, c_new, near, cost_near, feasible, seg, jb)
 
-    def _extend(self, i_near: int, qx: float, qy: float, nx: float, ny: float) -> int:
+    def _extend(
+        self, i_near: int, qx: float, qy: float, nx: float, ny: float, w_new: complex
+    ) -> int:
         """The segment nearest -> new, sample by sample, with the corner cells between samples
         (the rule of ``_segment_cells``, as a scalar walk: most iterations end here).
 
@@ -324,7 +327,7 @@ class _Growth:
         tree, counts, stride = self.tree, self.counts, self.grid.stride
         w0 = complex(tree.w[i_near])
         u0, v0 = w0.real, w0.imag
-        d = tree.cell_units(nx, ny) - w0
+        d = w_new - w0
         du, dv = d.real, d.imag
         worst, pr, pc, k = 0, -1, -1, -1
         for j, tj in enumerate(self.t_step):
@@ -342,7 +345,7 @@ class _Growth:
         return k if worst == 0 else -1
 
     def _neighbourhood(
-        self, nx: float, ny: float, i_near: int, rad: float
+        self, nx: float, ny: float, w_new: complex, i_near: int, rad: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nodes within ``rad`` of the new node (and the nearest one), whether each segment
         node -> new is traversable, and its cost: all segments at once, by the shared routine."""
@@ -352,7 +355,6 @@ class _Growth:
         in_range = dist <= rad
         in_range[i_near] = True
         near = in_range.nonzero()[0]
-        w_new = tree.cell_units(nx, ny)
         idx, worst = _segment_cells(self.grid, tree.w[near], w_new, self.t)
         feasible = worst == 0
         feasible[np.searchsorted(near, i_near)] = True  # decided by ``_extend``

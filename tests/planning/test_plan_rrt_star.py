@@ -255,7 +255,7 @@ def test_scalar_walk_of_extend_applies_the_rule_of_the_shared_routine(robot) -> 
         b = a + rng.uniform(-0.35, 0.35, 2)
         tree.x[0], tree.y[0] = a
         tree.w[0] = tree.cell_units(*a)
-        walked.append(growth._extend(0, a[0], a[1], b[0], b[1]) >= 0)
+        walked.append(growth._extend(0, a[0], a[1], b[0], b[1], tree.cell_units(*b)) >= 0)
         routine.append(bool(rrt_star.check_segments(grid, a[None], b[None], 0.0, t_step)[0][0]))
     assert walked == routine
     assert 50 < sum(walked) < 350  # both outcomes were exercised
