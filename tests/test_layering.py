@@ -31,10 +31,12 @@ def _loaded(code: str, watch: tuple[str, ...]) -> list[str]:
         "gpnav.mapping.sgp",
         "gpnav.mapping.binned",
         "gpnav.mapping.global_map",
+        "gpnav.mapping.mosaic",
         "gpnav.traversability.features",
         "gpnav.planning.rrt_star",
         "gpnav.planning.gridsearch",
         "gpnav.planning.global_plan",
+        "gpnav.planning.sequence",
         "gpnav.control.diff_drive",
     ],
 )

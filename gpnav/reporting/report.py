@@ -34,17 +34,21 @@ from gpnav.reporting.tables import Table, method_comparison, table_one, write_ta
 from gpnav.simulation.terrain import Terrain
 
 DPI = 130
-SECTION_ORDER = ("Tables", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5", "Time")  # the paper's order
+# the paper's order, with the per-frame plans after the map frame
+SECTION_ORDER = ("Tables", "Fig. 2", "Fig. 3", "Plans along", "Fig. 4", "Fig. 5", "Time")
 
 
 @dataclass
 class FigureItem:
-    """A rendered figure: file stem, caption and the PNG bytes embedded in the HTML."""
+    """A rendered figure: file stem, caption and the image bytes embedded in the HTML (a PNG,
+    or another ``suffix``: the flip-book's GIF)."""
 
     name: str
     title: str
     caption: str
     png: bytes
+    suffix: str = "png"
+    files: str = "png|.pdf"  # the files written, as the HTML names them: figures/NAME.<files>
 
 
 @dataclass
@@ -102,6 +106,15 @@ class ReportBuilder:
         write_with(pdf_path, lambda tmp: fig.savefig(tmp, format="pdf"))
         self.figure_paths += [png_path, pdf_path]
         section.figures.append(FigureItem(name, title, caption, png))
+
+    def add_image(
+        self, section: Section, data: bytes, name: str, title: str, caption: str, suffix: str
+    ) -> None:
+        """Save ready-made image bytes as figures/NAME.SUFFIX and add them to ``section``."""
+        path = self.out_dir / "figures" / f"{name}.{suffix}"
+        write_bytes(path, data)
+        self.figure_paths.append(path)
+        section.figures.append(FigureItem(name, title, caption, data, suffix, suffix))
 
     def add_table(self, section: Section, table: Table) -> None:
         self.table_paths += write_table(table, self.out_dir / "tables")
@@ -333,6 +346,52 @@ def _stage_section(b: ReportBuilder, runs: RunSet) -> None:
     )
 
 
+def _truth_section(b: ReportBuilder, runs: RunSet) -> None:
+    """Per-frame elevation RMSE and 2-sigma coverage of map runs scored by ``--terrain``."""
+    sec = b.section("Map accuracy against the true surface")
+    records: list[dict[str, Any]] = []
+    for run in runs.maps:
+        truth = run.summary.get("truth")
+        if not isinstance(truth, dict) or not isinstance(truth.get("frames"), dict):
+            sec.notes.append(f"{run.path.name}: not scored (map it with --terrain)")
+            continue
+        for frame, s in sorted(truth["frames"].items(), key=lambda kv: int(kv[0])):
+            records.append({"run": run.path.name, "frame": int(frame), **s})
+    if not records:
+        if not runs.maps:
+            sec.notes.append("no map run given")
+        return
+
+    def num(v: Any, decimals: int) -> str:
+        return "n/a" if v is None else f"{float(v):.{decimals}f}"
+
+    columns = ["run", "frame", "RMSE m (confident)", "RMSE m (all)", "2-sigma coverage"]
+    cells = [
+        [
+            r["run"],
+            str(r["frame"]),
+            num(r.get("rmse_m"), 3),
+            num(r.get("rmse_all_m"), 3),
+            num(r.get("coverage_2sigma"), 2),
+        ]
+        for r in records
+    ]
+    b.add_table(
+        sec,
+        Table(
+            "map_accuracy",
+            "Elevation error of every scored map frame",
+            "RMSE of the GP mean against the true surface over the cells the map is confident "
+            "about (sigma <= sigma_crit) and over all cells on the terrain; coverage: share of "
+            "cells whose true height lies within mu +- 2 sigma (0.95 for a calibrated GP).",
+            columns,
+            cells,
+            [[False] * len(columns) for _ in cells],
+            records,
+        ),
+    )
+
+
 def build_report(
     run_dirs: Sequence[str | Path] | None = None,
     out_dir: str | Path = "reports/report",
@@ -366,6 +425,12 @@ def build_report(
     from gpnav.reporting.frame_figure import frame_section
 
     frame_section(b, runs, frame, terrain_override)
+    step("per-frame plans")
+    from gpnav.reporting.flipbook import flipbook_section
+
+    flipbook_section(b, runs)
+    step("map accuracy")
+    _truth_section(b, runs)
     step("stage times")
     _stage_section(b, runs)
     step("HTML and Markdown")
