@@ -65,7 +65,8 @@ from gpnav.config import GpnavConfig
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.pipeline import map_scan
 from gpnav.planning.rrt_star import plan_path
-from gpnav.planning.writer import plan_document
+from gpnav.mapping.pipeline import map_input
+from gpnav.planning.writer import write_plan
 
 cfg = GpnavConfig()
 cfg.planner.iterations = 200
@@ -74,14 +75,17 @@ points = np.column_stack([xy, 0.1 * np.sin(xy[:, 0]) - 0.6])
 local_map = map_scan(Scan(points=points, stamp_ns=0, roll=0.0, pitch=0.0), cfg)
 plan = plan_path(local_map, (3.0, 1.0), cfg.planner, cfg.robot)
 assert plan.ok
-local_map.save({frame!r})
-plan_document(plan, local_map, (3.0, 1.0), frame="map")
+local_map.save({out!r} + "/frame.npz")
+write_plan({out!r}, plan, local_map, (3.0, 1.0), frame="map", figure=False)
+np.savez({out!r} + "/scan.npz", points=points)
+map_input({out!r} + "/scan.npz", {out!r} + "/map", cfg, figures=False)
 """
 
 
 def test_map_scan_and_plan_path_load_no_io_simulation_or_plotting(tmp_path: Path) -> None:
-    """What the closed-loop trial calls every step, and saving its result, load none of them."""
-    assert _loaded(CALLS.format(frame=str(tmp_path / "frame.npz")), NOT_IN_CORE) == []
+    """What the closed-loop trial calls every step, and the writers of frames and plans without
+    figures (a scan file that is not a bag in, JSON and NPZ out), load none of them."""
+    assert _loaded(CALLS.format(out=str(tmp_path)), NOT_IN_CORE) == []
 
 
 def test_cli_entry_point_imports_no_heavy_library() -> None:

@@ -110,7 +110,7 @@ def plan_document(
 
 def plan_result_from_document(doc: dict[str, Any], local_map: LocalMap) -> PlanResult:
     """The ``PlanResult`` (map frame) a plan document describes, for drawing it again: the tree
-    as stored (to the mm), no edge parents. ``InputError`` when the document is not one."""
+    as stored (to the mm). ``InputError`` when the document is not one."""
     try:
         frame = str(doc["frame"])
 
