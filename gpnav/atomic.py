@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from gpnav.errors import OutputError
+from gpnav.errors import InputError, OutputError
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -84,3 +84,14 @@ def write_with(path: str | Path, writer: Callable[[Path], None]) -> None:
     """Call ``writer(tmp_path)`` and move the result onto ``path`` (for matplotlib, CSV...)."""
     with atomic_path(path) as tmp:
         writer(tmp)
+
+
+def read_json_object(path: str | Path) -> dict[str, Any]:
+    """A JSON file that must hold an object; ``InputError`` naming the file otherwise."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"unreadable JSON ({type(exc).__name__})", path) from exc
+    if not isinstance(data, dict):
+        raise InputError("expected a JSON object", path)
+    return data

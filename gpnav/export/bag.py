@@ -23,7 +23,6 @@ written beside its target and moved into place when complete.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
@@ -36,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from gpnav.atomic import read_json_object
 from gpnav.config import RobotProfile
 from gpnav.errors import InputError, OutputError
 from gpnav.export import messages as M
@@ -99,16 +99,6 @@ class _Frames:
 
     def robot(self, trial: int) -> str:
         return f"{self.prefix}trial_{trial:03d}/base_link"
-
-
-def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise InputError(f"unreadable JSON ({type(exc).__name__})", path) from exc
-    if not isinstance(data, dict):
-        raise InputError("expected a JSON object", path)
-    return data
 
 
 def _waypoints(doc: dict[str, Any], path: Path) -> np.ndarray:
@@ -218,7 +208,7 @@ class _Exporter:
     ) -> Iterator[Item]:
         """A plan document as a Path at its map frame's stamp (``frame_stamp_ns`` when that
         frame is exported with it; its tf too otherwise)."""
-        doc = _read_json(path)
+        doc = read_json_object(path)
         points = _waypoints(doc, path)
         if frame_stamp_ns is None:
             stamp_ns = self._plan_stamp(doc, path, frames_dir)

@@ -24,8 +24,22 @@ from gpnav.grid import GridGeometry
 LAYERS = ("elevation", "variance", "slope", "flatness", "step_height", "traversability")
 
 
+class NamedLayers:
+    """Layers by name on one geometry (grid_map's idea); ``sigma`` from the ``variance`` layer."""
+
+    layers: dict[str, np.ndarray]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.layers[name]
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """M_sigma: the posterior standard deviation of the surface, m."""
+        return np.sqrt(np.maximum(self.layers["variance"], 0.0))
+
+
 @dataclass
-class LocalMap:
+class LocalMap(NamedLayers):
     """Layers by name on ``geometry``. Units: elevation m, variance m^2, slope and flatness rad,
     step height m, traversability in [0, 1] (1 = untraversable)."""
 
@@ -37,14 +51,6 @@ class LocalMap:
     hyperparameters: dict[str, float] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)  # seconds per map stage
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.layers[name]
-
-    @property
-    def sigma(self) -> np.ndarray:
-        """M_sigma: the posterior standard deviation of the surface, m."""
-        return np.sqrt(np.maximum(self.layers["variance"], 0.0))
 
     def save(self, path: str | Path) -> None:
         """Write atomically as ``.npz``."""

@@ -34,14 +34,14 @@ from gpnav.atomic import write_npz
 from gpnav.config import RobotProfile
 from gpnav.errors import InputError
 from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy
-from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.local_map import LocalMap, NamedLayers
 
 MOSAIC_LAYERS = ("elevation", "variance", "traversability")
 MIN_VARIANCE_M2 = 1e-8  # a floor, so that a zero variance cannot take an infinite weight
 
 
 @dataclass
-class Mosaic:
+class Mosaic(NamedLayers):
     """Fused world-frame layers on ``geometry`` (module docstring)."""
 
     geometry: GridGeometry
@@ -50,13 +50,6 @@ class Mosaic:
     stamp_ns: int = 0
     frames: list[int] = field(default_factory=list)
     sigma_crit_m: float = RobotProfile().sigma_crit_m
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.layers[name]
-
-    @property
-    def sigma(self) -> np.ndarray:
-        return np.sqrt(np.maximum(self.layers["variance"], 0.0))
 
     def save(self, path: str | Path) -> None:
         """Write atomically as ``mosaic.npz``."""

@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from gpnav.grid import GridGeometry
 from gpnav.mapping.local_map import LocalMap
 
 # name -> (title, colour-bar label, colormap, fixed range or None)
@@ -33,21 +34,26 @@ def layer_values(local_map: LocalMap, name: str) -> np.ndarray:
     return np.degrees(values) if name in ("slope", "flatness") else values
 
 
-def draw_layer(ax: Axes, local_map: LocalMap, name: str) -> None:
-    """Draw layer ``name`` (a key of ``PANELS``) of ``local_map`` into ``ax`` with a colour bar."""
-    title, unit, cmap, limits = PANELS[name]
-    values = layer_values(local_map, name)
+def draw_grid(
+    ax: Axes,
+    values: np.ndarray,
+    geometry: GridGeometry,
+    title: str,
+    unit: str,
+    cmap: str,
+    limits: tuple[float, float] | None = None,
+) -> None:
+    """Draw one H x W layer on its geometry into ``ax`` (row = y up) with a colour bar."""
     vmin, vmax = limits if limits is not None else (None, None)
     image = ax.imshow(
         values,
         origin="lower",
-        extent=local_map.geometry.extent_m,
+        extent=geometry.extent_m,
         cmap=cmap,
         vmin=vmin,
         vmax=vmax,
         interpolation="nearest",
     )
-    ax.plot([0.0], [0.0], marker="^", color="white", markeredgecolor="black", markersize=7)
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("x (m)", fontsize=8)
     ax.set_ylabel("y (m)", fontsize=8)
@@ -55,6 +61,13 @@ def draw_layer(ax: Axes, local_map: LocalMap, name: str) -> None:
     bar = ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04)
     bar.set_label(unit, fontsize=8)
     bar.ax.tick_params(labelsize=7)
+
+
+def draw_layer(ax: Axes, local_map: LocalMap, name: str) -> None:
+    """Draw layer ``name`` (a key of ``PANELS``) of ``local_map`` into ``ax`` with a colour bar."""
+    title, unit, cmap, limits = PANELS[name]
+    draw_grid(ax, layer_values(local_map, name), local_map.geometry, title, unit, cmap, limits)
+    ax.plot([0.0], [0.0], marker="^", color="white", markeredgecolor="black", markersize=7)
 
 
 def map_panel_figure(local_map: LocalMap) -> Figure:

@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 
 from gpnav.atomic import write_with
 from gpnav.mapping.mosaic import Mosaic
+from gpnav.reporting.map_panels import draw_grid
 
 PANELS = (
     ("elevation", "Elevation (world z)", "m", "viridis", None),
@@ -29,23 +30,7 @@ def draw_mosaic_layer(ax: Axes, mosaic: Mosaic, name: str) -> None:
         values = np.where(mosaic.count > 0, mosaic.count, np.nan)
     else:
         values = np.asarray(mosaic[name], dtype=np.float64)
-    vmin, vmax = limits if limits is not None else (None, None)
-    image = ax.imshow(
-        values,
-        origin="lower",
-        extent=mosaic.geometry.extent_m,
-        cmap=cmap,
-        vmin=vmin,
-        vmax=vmax,
-        interpolation="nearest",
-    )
-    ax.set_title(title, fontsize=9)
-    ax.set_xlabel("x (m)", fontsize=8)
-    ax.set_ylabel("y (m)", fontsize=8)
-    ax.tick_params(labelsize=7)
-    bar = ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04)
-    bar.set_label(unit, fontsize=8)
-    bar.ax.tick_params(labelsize=7)
+    draw_grid(ax, values, mosaic.geometry, title, unit, cmap, limits)
 
 
 def write_mosaic_figure(path: str | Path, mosaic: Mosaic) -> Path:

@@ -50,26 +50,16 @@ def draw_plan(ax, local_map: LocalMap, result: PlanResult, goal_xy=None) -> None
         ax.scatter(*result.frontier_nodes[:, :2].T, s=9, c="lime", label="frontier nodes")
     if len(result.waypoints):
         ax.plot(*result.waypoints[:, :2].T, color="red", linewidth=2.0, label="path")
-    if result.subgoal is not None:
-        ax.scatter(
-            *result.subgoal[:2],
-            s=80,
-            marker="*",
-            c="orange",
-            edgecolors="black",
-            zorder=5,
-            label="sub-goal",
-        )
-    if result.nodes.size:
-        ax.scatter(
-            *result.nodes[0, :2],
-            s=50,
-            marker="o",
-            c="red",
-            edgecolors="white",
-            zorder=5,
-            label="robot",
-        )
+    markers = [
+        (result.subgoal, dict(s=80, marker="*", c="orange", edgecolors="black", label="sub-goal")),
+        (
+            result.nodes[0] if result.nodes.size else None,
+            dict(s=50, marker="o", c="red", edgecolors="white", label="robot"),
+        ),
+    ]
+    for point, style in markers:
+        if point is not None:
+            ax.scatter(*point[:2], zorder=5, **style)
     xmin, xmax, ymin, ymax = g.extent_m
     if goal_xy is not None and xmin <= goal_xy[0] <= xmax and ymin <= goal_xy[1] <= ymax:
         ax.scatter(*goal_xy, s=90, marker="X", c="red", edgecolors="white", zorder=5, label="goal")

@@ -14,7 +14,6 @@ folder lacks is left to the report to name.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from gpnav.atomic import read_json_object
 from gpnav.errors import InputError
 from gpnav.evaluation.runner import read_trials_csv
 
@@ -101,16 +101,6 @@ class RunSet:
     plans: list[PlanRun] = field(default_factory=list)
 
 
-def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise InputError(f"unreadable JSON ({type(exc).__name__})", path) from exc
-    if not isinstance(data, dict):
-        raise InputError("expected a JSON object", path)
-    return data
-
-
 def as_bool(value: Any) -> bool:
     """True/False from a parsed success cell (bool, 0/1, 'yes'...)."""
     if isinstance(value, bool):
@@ -127,7 +117,9 @@ def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
         raise InputError("no such run folder", path)
     trials_csv = path / "trials.csv"
     if trials_csv.is_file():
-        summary = _read_json(path / "summary.json") if (path / "summary.json").is_file() else {}
+        summary = (
+            read_json_object(path / "summary.json") if (path / "summary.json").is_file() else {}
+        )
         traj_dir = path / "trajectories"
         trajectories: dict[int, Path] = {}
         if traj_dir.is_dir():
@@ -142,13 +134,15 @@ def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
         plans = path / "plans"
         return MapRun(
             path,
-            _read_json(path / "summary.json"),
+            read_json_object(path / "summary.json"),
             sorted(frames.glob("frame_*.npz")),
             sorted(plans.glob("frame_*.json")),
-            _read_json(plans / "summary.json") if (plans / "summary.json").is_file() else None,
+            read_json_object(plans / "summary.json")
+            if (plans / "summary.json").is_file()
+            else None,
         )
     if (path / "plan.json").is_file():
-        return PlanRun(path, _read_json(path / "plan.json"))
+        return PlanRun(path, read_json_object(path / "plan.json"))
     raise InputError(
         "not a gpnav run folder (no trials.csv, plan.json, or summary.json with frames/)", path
     )

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, err_console
+from gpnav_cli.common import cli_errors, console, err_console, progress_bar
 
 
 def parse_frames(text: str | None) -> slice | None:
@@ -63,7 +63,6 @@ def map_command(
     """Fit the sparse-GP elevation map of each frame and write elevation, uncertainty, slope,
     flatness, step height and traversability layers (frames/frame_NNNNNN.npz), PNG panels and
     summary.json. A second run resumes: frames already written are skipped unless --force."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
     from rich.table import Table
 
     from gpnav.config import load_config
@@ -77,15 +76,7 @@ def map_command(
 
         truth = load_terrain(terrain)
     out_dir = Path(out) if out is not None else Path("reports") / f"map-{_input_stem(input)}"
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("mapping", total=None)
+    with progress_bar("mapping") as progress:
         result = map_input(
             input,
             out_dir,
@@ -94,7 +85,7 @@ def map_command(
             frames=selection,
             figures=figures,
             force=force,
-            progress=lambda done, total: bar.update(task, completed=done, total=total),
+            progress=progress,
         )
     console.print(
         f"[bold]{result.out_dir}[/bold]: {len(result.written)} frames mapped, "

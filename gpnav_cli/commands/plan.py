@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, err_console, parse_xy
+from gpnav_cli.common import cli_errors, console, err_console, parse_xy, progress_bar
 
 
 @cli_errors
@@ -111,7 +111,6 @@ def _plan_frames(
     topic: str | None,
 ) -> None:
     """`gpnav plan --frames`: one library call, a progress bar, a table of what it gave."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
     from rich.table import Table
 
     from gpnav.planning.run import is_map_folder
@@ -121,15 +120,7 @@ def _plan_frames(
     scan_input = input is not None and input.exists() and not is_map_folder(input)
     if out is None and scan_input:
         out = Path("reports") / f"map-{_input_stem(str(input))}"  # where gpnav map puts it
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("map + plan" if scan_input else "planning", total=None)
+    with progress_bar("map + plan" if scan_input else "planning") as progress:
         run = plan_frames(
             input,
             goal_xy,
@@ -140,7 +131,7 @@ def _plan_frames(
             figures=figures,
             force=force,
             topic=topic,
-            progress=lambda done, total: bar.update(task, completed=done, total=total),
+            progress=progress,
         )
     counts: dict[str, int] = {}
     for f in run.frames:
