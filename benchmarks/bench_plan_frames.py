@@ -27,13 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from gpnav.config import GpnavConfig, LidarConfig
-from gpnav.grid import GridGeometry
+from gpnav.grid import GridGeometry, rotation_rpy
 from gpnav.ingest.sample import sample_height
 from gpnav.ingest.scan import Scan
 from gpnav.ingest.writers import write_bag
 from gpnav.mapping.pipeline import map_input
 from gpnav.planning.sequence import plan_frames
-from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
 STAMP0_NS = 1_700_000_000_000_000_000

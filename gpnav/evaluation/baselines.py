@@ -6,8 +6,9 @@ Each is driven by the same trial loop, robot, controller, seeds and metrics as `
   grid (gpnav.mapping.binned) instead of the GP: what the GP buys, measured.
 - ``putn-like``: a re-implementation of the idea of PUTN (Jian et al. 2022), not PUTN itself: a
   global map of every scan of the trial, plane-fitting traversability and a path to the final
-  goal over it, replanned as the map grows (gpnav.mapping.global_map). It follows the first
-  ``horizon_m`` of each path and returns it as a sub-goal, so the trial replans near its end.
+  goal over it, replanned as the map grows (gpnav.mapping.global_map for the map,
+  gpnav.planning.global_plan for the path). It follows the first ``horizon_m`` of each path and
+  returns it as a sub-goal, so the trial replans near its end.
 - ``oracle``: the shortest safe path on the ground-truth terrain (gpnav.evaluation.oracle), the
   bound the others are measured against. It ignores the scans.
 
@@ -24,8 +25,8 @@ import numpy as np
 
 from gpnav.config import GpnavConfig
 from gpnav.errors import ConfigError, InputError
-from gpnav.evaluation.methods import MethodContext, MethodStep, register_method
-from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy
+from gpnav.evaluation.method_step import MethodContext, MethodStep
+from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy, yaw_rotation
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.paths import densify
@@ -83,14 +84,19 @@ class GridRrtMethod:
         self.model = BinnedElevationMap(cfg)
 
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
+        from gpnav.ingest.preprocess import preprocess
         from gpnav.planning.rrt_star import plan_path
 
         t0 = time.perf_counter()
         try:
-            local_map = self.model.update(scan, self.geometry)
+            points = preprocess(scan, self.cfg.preprocess, self.cfg.grid)
         except InputError as exc:  # no point left after cropping
             return MethodStep(None, None, time.perf_counter() - t0, 0.0, str(exc))
+        t_points = time.perf_counter()
+        local_map = self.model.update(scan, points, self.geometry)
         t1 = time.perf_counter()
+        local_map.timings_s["preprocess"] = t_points - t0
+        local_map.timings_s["total"] = t1 - t0
         plan = plan_path(
             local_map, goal_xy_map, self.cfg.planner, self.cfg.robot, start_xy=(0.0, 0.0), seed=seed
         )
@@ -150,17 +156,10 @@ class PutnLikeMethod:
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         from gpnav.config import to_dict
         from gpnav.ingest.preprocess import preprocess
-        from gpnav.mapping.binned import (
-            UNKNOWN_VARIANCE_M2,
-            finite_difference_slope,
-            nearest_fill,
-        )
-        from gpnav.mapping.global_map import (
-            GlobalElevationMap,
-            plan_global,
-            plane_fit_traversability,
-        )
-        from gpnav.traversability.features import step_height
+        from gpnav.mapping.binned import grid_layers
+        from gpnav.mapping.global_map import GlobalElevationMap, plane_fit_traversability
+        from gpnav.planning.global_plan import plan_global
+        from gpnav.traversability.features import nearest_fill
 
         t0 = time.perf_counter()
         pose = scan.pose
@@ -175,27 +174,16 @@ class PutnLikeMethod:
             points = preprocess(scan, self.cfg.preprocess, self.cfg.grid)
         except InputError:
             points = np.zeros((0, 3))  # nothing new: plan on the map as it is
-        c, s = math.cos(pose[5]), math.sin(pose[5])
-        to_world = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        to_world = yaw_rotation(float(pose[5]))
         self.global_map.add_points(points @ to_world.T + pose[:3])
         g = self.global_map.geometry
         elevation = self.global_map.elevation
         fit = plane_fit_traversability(elevation, g.resolution_m, self.cfg.robot, b)
-        observed = np.isfinite(elevation)
-        layers = {
-            "elevation": elevation,
-            "variance": np.where(observed, 0.0, UNKNOWN_VARIANCE_M2),
-            "slope": finite_difference_slope(elevation, g.resolution_m),
-            "flatness": fit.inclination_rad,
-            "step_height": np.where(
-                observed,
-                step_height(nearest_fill(elevation), self.cfg.robot.footprint_cells),
-                np.nan,
-            ),
-            "roughness": fit.roughness_m,
-            "sparsity": fit.sparsity,
-            "traversability": fit.traversability,
-        }
+        layers = grid_layers(elevation, g, self.cfg)  # with PUTN's plane fit for flatness and tau
+        layers["flatness"] = fit.inclination_rad
+        layers["roughness"] = fit.roughness_m
+        layers["sparsity"] = fit.sparsity
+        layers["traversability"] = fit.traversability
         t1 = time.perf_counter()
         plan = plan_global(
             fit.traversability,
@@ -262,11 +250,3 @@ class OracleMethod:
         return MethodStep(
             None, path_plan(wp, True, found.length_m, t0, seed), 0.0, time.perf_counter() - t0
         )
-
-
-for _name, _factory in (
-    ("grid-rrt", GridRrtMethod),
-    ("putn-like", PutnLikeMethod),
-    ("oracle", OracleMethod),
-):
-    register_method(_name, _factory)

@@ -150,18 +150,11 @@ def typestore() -> Any:
 
 def quaternion_rpy(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions (x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll), vectorised."""
-    cr, sr = np.cos(np.asarray(roll) / 2), np.sin(np.asarray(roll) / 2)
-    cp, sp = np.cos(np.asarray(pitch) / 2), np.sin(np.asarray(pitch) / 2)
-    cy, sy = np.cos(np.asarray(yaw) / 2), np.sin(np.asarray(yaw) / 2)
-    return np.stack(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ],
-        axis=-1,
-    )
+    from scipy.spatial.transform import Rotation
+
+    rpy = np.stack(np.broadcast_arrays(roll, pitch, yaw), axis=-1).astype(float)
+    quat = Rotation.from_euler("xyz", rpy.reshape(-1, 3)).as_quat()
+    return quat.reshape(*rpy.shape[:-1], 4)
 
 
 def grid_map_order(layer: np.ndarray) -> np.ndarray:

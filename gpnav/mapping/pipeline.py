@@ -29,10 +29,9 @@ from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.memory import PointMemory
 from gpnav.mapping.sgp import SGPElevationMap
 from gpnav.traversability.features import (
-    flatness,
+    MAP_ROBOT_KEYS,
     slope_from_gradient,
-    step_height,
-    traversability,
+    traversability_layers,
 )
 
 STAGES = ("preprocess", "fit", "predict", "traversability", "total")
@@ -70,21 +69,11 @@ def map_points(
     variance = variance.reshape(shape)
     slope = slope_from_gradient(gradient.reshape(*shape, 2))
     t2 = time.perf_counter()
-    robot = cfg.robot
-    flat = flatness(elevation, geometry.resolution_m, robot.footprint_cells)
-    step = step_height(elevation, robot.footprint_cells)
-    tau = traversability(slope, flat, step, np.sqrt(variance), robot)
+    layers = traversability_layers(elevation, slope, variance, geometry.resolution_m, cfg.robot)
     t3 = time.perf_counter()
     return LocalMap(
         geometry=geometry,
-        layers={
-            "elevation": elevation,
-            "variance": variance,
-            "slope": slope,
-            "flatness": flat,
-            "step_height": step,
-            "traversability": tau,
-        },
+        layers=layers,
         stamp_ns=stamp_ns,
         frame_index=frame_index,
         pose=pose,
@@ -152,14 +141,26 @@ def _stage_stats(per_frame: list[dict[str, float]]) -> dict[str, dict[str, float
     return stats
 
 
+def map_config(config: dict[str, Any]) -> dict[str, Any]:
+    """The part of a configuration (as ``to_dict`` gives it) that shapes a map: preprocess, grid,
+    sgp and the robot's ``MAP_ROBOT_KEYS``. Planner, controller, trial and the rest do not."""
+    robot = config.get("robot", {})
+    return {
+        "preprocess": config.get("preprocess"),
+        "grid": config.get("grid"),
+        "sgp": config.get("sgp"),
+        "robot": {k: robot.get(k) for k in MAP_ROBOT_KEYS},
+    }
+
+
 def _check_resumable(existing: Path, cfg: GpnavConfig) -> dict[str, float]:
-    """Timings of a frame written earlier; ConfigError if it was mapped with another config."""
+    """Timings of a frame written earlier; ConfigError if it was mapped with a configuration
+    whose map part (``map_config``) differs."""
     try:
         previous = LocalMap.load(existing)
     except InputError as exc:
         raise InputError(f"cannot resume over this frame; use --force ({exc})") from exc
-    current = to_dict(cfg)
-    if previous.config and previous.config != current:
+    if previous.config and map_config(previous.config) != map_config(to_dict(cfg)):
         raise ConfigError(
             f"{existing}: mapped with a different configuration; use --force to overwrite"
         )
