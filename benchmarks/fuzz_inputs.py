@@ -4,7 +4,8 @@ Builds a seeded corpus of mutated inputs of every kind gpnav reads (``tests/inge
 byte flips, truncations, zeroed, duplicated and random ranges, hostile header fields and array
 contents, from the sample data), runs each through ``gpnav info`` (and every 5th through
 ``gpnav map``), then runs hostile arguments and configuration files through ``gpnav map``,
-``plan``, ``trial``, ``info`` and ``report``, with typer's CliRunner on ``gpnav_cli.main.app``.
+``plan``, ``trial``, ``info``, ``report``, ``mosaic`` and ``export``, with typer's CliRunner
+on ``gpnav_cli.main.app``.
 Every run is one of: accepted (exit 0, or 1 for a plan without a path), exit 2 with one line on
 stderr, or anything else (a traceback, another exit code, several lines): the last must be 0.
 
@@ -207,6 +208,15 @@ def argument_cases(sample: str, map_dir: str, out: str) -> list[tuple[list[str],
     cases.append((["report", str(Path(out) / "missing"), "--out", out], False))
     cases.append((["report", map_dir, "--out", out, "--frame", "x"], False))
     cases.append((["report", map_dir, "--out", out, "--terrain", "nowhere.npz"], False))
+    for res in ["nan", "-1", "0", "inf", "1e-9"]:
+        cases.append((["mosaic", map_dir, "--out", out, "--resolution", res], False))
+    cases.append((["mosaic", str(Path(out) / "missing"), "--out", out], False))
+    cases.append((["mosaic", sample, "--out", out], False))  # a scan file, not a map folder
+    cases.append((["export", str(Path(out) / "missing"), "--out", out], False))
+    cases.append((["export", sample, "--out", out], False))
+    cases.append((["export"], False))
+    for frames in ["a", "1:2:0"]:
+        cases.append(([*plan, "--goal", "1,1", "--frames", frames], True))
     cases.append((["frobnicate"], False))
     cases.append((["map", "--bogus"], False))
     return cases

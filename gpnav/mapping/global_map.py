@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from gpnav.config import BaselineConfig, RobotProfile
+from gpnav.config import BaselineConfig, CellStatistic, RobotProfile
 from gpnav.errors import ConfigError
 from gpnav.grid import GridGeometry
 
@@ -34,9 +34,7 @@ from gpnav.grid import GridGeometry
 class GlobalElevationMap:
     """Running per-cell statistics (count, sum, max of z) of fixed-frame points on ``geometry``."""
 
-    def __init__(self, geometry: GridGeometry, statistic: str = "mean") -> None:
-        if statistic not in ("mean", "max"):
-            raise ConfigError(f"baselines.statistic: unknown {statistic!r} (known: mean, max)")
+    def __init__(self, geometry: GridGeometry, statistic: CellStatistic = "mean") -> None:
         self.geometry = geometry
         self.statistic = statistic
         n = geometry.shape[0] * geometry.shape[1]
