@@ -243,27 +243,28 @@ def main() -> int:
         rng = np.random.default_rng(args.seed)
         hostile: Counter[str] = Counter()
         out = str(work / "out")
-        n_config = 0
-        for label, path in config_cases(work, rng):
-            run = ["map", sample, "--out", out, "--no-figures", "--force", "--config", str(path)]
-            result = runner.invoke(app, run)
-            got = classify(result)
-            hostile[got] += 1
-            n_config += 1
-            if got == OTHER:
-                details.append(f"config {label}: {_describe(result)}")
-            elif got == ACCEPTED:
-                accepted.append(f"config {label}")
-        n_args = 0
-        for argv, is_plan in argument_cases(sample, map_dir, out):
+        cases = [
+            (
+                "config " + label,
+                ["map", sample, "--out", out, "--no-figures", "--force", "--config", str(path)],
+                False,
+            )
+            for label, path in config_cases(work, rng)
+        ]
+        n_config = len(cases)
+        cases += [
+            ("args " + " ".join(argv), argv, is_plan)
+            for argv, is_plan in argument_cases(sample, map_dir, out)
+        ]
+        n_args = len(cases) - n_config
+        for label, argv, is_plan in cases:
             result = runner.invoke(app, argv)
             got = classify(result, is_plan)
             hostile[got] += 1
-            n_args += 1
             if got == OTHER:
-                details.append(f"args {' '.join(argv)}: {_describe(result)}")
+                details.append(f"{label}: {_describe(result)}")
             elif got == ACCEPTED:
-                accepted.append(f"args {' '.join(argv[:1] + argv[-2:])} (exit {result.exit_code})")
+                accepted.append(f"{label} (exit {result.exit_code})")
         t2 = time.perf_counter()
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -82,23 +82,23 @@ def test_choices_are_checked_when_the_configuration_loads(overrides, needle):
     assert needle in str(info.value)
 
 
-def test_bad_configuration_files(tmp_path):
-    latin = tmp_path / "latin.yaml"
-    latin.write_bytes(b"robot: {name: h\xe9usky}\n")
-    with pytest.raises(ConfigError, match="not UTF-8"):
-        load_config(latin)
-    nested = tmp_path / "nested.yaml"
-    nested.write_text("robot: {name: [a]}\n")
-    with pytest.raises(ConfigError, match="robot.name: must be one of"):
-        load_config(nested)
-    keys = tmp_path / "keys.yaml"
-    keys.write_text("1: 2\ngrid: {3: 4}\n")
-    with pytest.raises(ConfigError, match="unknown key 1"):
-        load_config(keys)
-    broken = tmp_path / "broken.toml"
-    broken.write_text("[grid\nwidth_m = ")
-    with pytest.raises(ConfigError, match="cannot parse"):
-        load_config(broken)
+@pytest.mark.parametrize(
+    ("name", "content", "message"),
+    [
+        ("latin.yaml", b"robot: {name: h\xe9usky}\n", "not UTF-8"),
+        ("nested.yaml", b"robot: {name: [a]}\n", "robot.name: must be one of"),
+        ("keys.yaml", b"1: 2\ngrid: {3: 4}\n", "unknown key 1"),
+        ("broken.toml", b"[grid\nwidth_m = ", "cannot parse"),
+    ],
+)
+def test_bad_configuration_files(tmp_path, name, content, message):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(ConfigError, match=message):
+        load_config(path)
+
+
+def test_good_configuration_file(tmp_path):
     good = tmp_path / "good.yaml"
     good.write_text("grid: {width_m: 6.0}\nsgp: {kernel: matern52}\n")
     cfg = load_config(good)
