@@ -124,3 +124,17 @@ def progress_bar(description: str) -> Iterator[Callable[[int, int], None]]:
     ) as bar:
         task = bar.add_task(description, total=None)
         yield lambda done, total: bar.update(task, completed=done, total=total)
+
+
+def input_argument() -> Any:
+    """The scan INPUT argument shared by the commands that read scans."""
+    return typer.Argument(
+        ..., help="A bag (.bag, ROS2 folder, .db3, .mcap), .pcd, .npz, a folder or a glob."
+    )
+
+
+def topic_option() -> Any:
+    """``--topic``: which PointCloud2 topic of a bag."""
+    return typer.Option(
+        None, "--topic", "-t", help="PointCloud2 topic (needed when a bag has several)."
+    )

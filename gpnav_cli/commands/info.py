@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import typer
 
-from gpnav_cli.common import cli_errors, console
+from gpnav_cli.common import cli_errors, console, input_argument, topic_option
 
 
 @cli_errors
 def info(
-    input: str = typer.Argument(
-        ..., help="A bag (.bag, ROS2 folder, .db3, .mcap), .pcd, .npz, a folder or a glob."
-    ),
-    topic: str | None = typer.Option(
-        None, "--topic", "-t", help="PointCloud2 topic (needed when a bag has several)."
-    ),
+    input: str = input_argument(),
+    topic: str | None = topic_option(),
     max_frames: int = typer.Option(
         50, "--max-frames", min=0, help="Frames read for point statistics (0: all)."
     ),

@@ -6,7 +6,14 @@ from pathlib import Path
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, err_console, progress_bar
+from gpnav_cli.common import (
+    cli_errors,
+    console,
+    err_console,
+    input_argument,
+    progress_bar,
+    topic_option,
+)
 
 
 def parse_frames(text: str | None) -> slice | None:
@@ -38,15 +45,11 @@ def _input_stem(path: str) -> str:
 
 @cli_errors
 def map_command(
-    input: str = typer.Argument(
-        ..., help="A bag (.bag, ROS2 folder, .db3, .mcap), .pcd, .npz, a folder or a glob."
-    ),
+    input: str = input_argument(),
     out: str | None = typer.Option(
         None, "--out", "-o", help="Output folder [default: reports/map-<input name>/]."
     ),
-    topic: str | None = typer.Option(
-        None, "--topic", "-t", help="PointCloud2 topic (needed when a bag has several)."
-    ),
+    topic: str | None = topic_option(),
     frames: str | None = typer.Option(
         None, "--frames", help="Frames to map, START:STOP:STEP (Python slice) or one index."
     ),
