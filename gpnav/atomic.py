@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -15,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from gpnav.errors import OutputError
+from gpnav.errors import InputError, OutputError
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -43,6 +44,25 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+# The names ``atomic_path`` gives its temporaries: ".NAME.<8 random chars>.tmp<suffix>".
+_TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp(\.[^.]*)?$")
+
+
+def remove_temporaries(folder: str | Path) -> list[Path]:
+    """Remove the temporaries a killed process left in ``folder`` (it never renamed them); the
+    paths removed. Only for a folder no other process is writing into."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    stale = [p for p in folder.iterdir() if _TEMPORARY.match(p.name) and p.is_file()]
+    for p in stale:
+        try:
+            p.unlink()
+        except FileNotFoundError:
+            pass
+    return stale
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:
@@ -84,3 +104,14 @@ def write_with(path: str | Path, writer: Callable[[Path], None]) -> None:
     """Call ``writer(tmp_path)`` and move the result onto ``path`` (for matplotlib, CSV...)."""
     with atomic_path(path) as tmp:
         writer(tmp)
+
+
+def read_json_object(path: str | Path) -> dict[str, Any]:
+    """A JSON file that must hold an object; ``InputError`` naming the file otherwise."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"unreadable JSON ({type(exc).__name__})", path) from exc
+    if not isinstance(data, dict):
+        raise InputError("expected a JSON object", path)
+    return data

@@ -19,11 +19,11 @@ from scipy import ndimage
 
 from gpnav.config import LidarConfig
 from gpnav.evaluation.accuracy import true_elevation
-from gpnav.grid import GridGeometry
+from gpnav.grid import GridGeometry, rotation_rpy
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.fusion import cell_statistics
 from gpnav.mapping.local_map import LocalMap
-from gpnav.simulation.lidar import Lidar, rotation_rpy
+from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
 
