@@ -101,8 +101,8 @@ def test_sight_line_bound_never_cuts_the_true_ground(make) -> None:
 
 def _pose_scan(terrain, x: float, y: float, yaw: float):
     from gpnav.grid import rotation_rpy
-    from gpnav.simulation.lidar import Lidar
     from gpnav.ingest.scan import Scan
+    from gpnav.simulation.lidar import Lidar
 
     z = float(terrain.height(np.array(x), np.array(y))) + 0.6
     position = np.array([x, y, z])
