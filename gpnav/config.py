@@ -162,7 +162,8 @@ class TrialConfig:
     # preprocess.max_range_m (5 m) horizontally: 6 m covers that up to 0.3 rad of tilt.
     sensor_max_range_m: float = 6.0
     tip_angle_rad: float = 1.2  # |roll| or |pitch| beyond this (or upside down): tipped over
-    physics_hz: float = 240.0
+    physics_hz: float = 120.0  # was 240: same outcomes, half the steps (benchmarks/RESULTS.md)
+    implicit_cylinders: bool = True  # wheels as true cylinders (False: PyBullet's convex hulls)
     settle_s: float = 1.0  # let the robot settle on the ground before the clock starts
     start_jitter_m: float = 0.1  # uniform jitter of the start position (seeded)
     start_jitter_yaw_rad: float = 0.1  # around the heading towards the goal

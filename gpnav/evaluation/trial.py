@@ -134,201 +134,250 @@ def run_trial(
     """Drive from ``start_xy`` to ``goal_xy`` (fixed frame, m) on ``terrain``; see the module doc.
 
     With ``record_path`` the trial's scans (with attitude and estimated pose) are written there as
-    a ROS2 MCAP bag that ``gpnav map`` reads.
+    a ROS2 MCAP bag that ``gpnav map`` reads. The PyBullet world is this process's shared one
+    (``shared_world``): a worker's next trial on the same terrain keeps its heightfield.
     """
-    from gpnav.simulation.world import HuskyWorld
-
     _check_point(terrain, start_xy, "start")
     _check_point(terrain, goal_xy, "goal")
-    tc = cfg.trial
-    wall0 = time.perf_counter()
-    rng = _streams(seed)
-    start = np.asarray(start_xy, float) + rng["jitter"].uniform(-1, 1, 2) * tc.start_jitter_m
-    goal = np.asarray(goal_xy, float)
-    yaw0 = math.atan2(goal[1] - start[1], goal[0] - start[0])
-    yaw0 += float(rng["jitter"].uniform(-1, 1)) * tc.start_jitter_yaw_rad
-    context = MethodContext(
-        terrain, (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))
-    )
-    strategy = make_method(method, cfg, context)
-    max_range = cfg.lidar.max_range_m
-    if tc.sensor_max_range_m > 0:
-        max_range = min(max_range, tc.sensor_max_range_m)
-    lidar = Lidar(dataclasses.replace(cfg.lidar, max_range_m=max_range))
-    # The LiDAR sees the raster the physics drives on (bilinear), not the analytic height
-    # function: the same surface, and 10-20x faster to intersect.
-    surface = Terrain(terrain.heights, terrain.geometry, terrain.name)
-    localization = Localization(tc, rng["localization"])
-    follower = WaypointFollower(cfg.controller)
-    period_s = 1.0 / cfg.controller.rate_hz
-    mount = np.array([0.0, 0.0, cfg.lidar.mount_height_m])
-
-    log: dict[str, list[float]] = {k: [] for k in TRAJECTORY_KEYS}
-    plan_t: list[float] = []
-    plan_status: list[str] = []
-    plan_waypoints: list[np.ndarray] = []
-    map_times: list[float] = []
-    plan_times: list[float] = []
-    scans: list[Scan] = []
-    stage = {"physics": 0.0, "sensing": 0.0}
-    failed_in_row = 0
-    plan_to_goal = False
-    last_attempt = -math.inf
-    reverse_until = -math.inf
-    end_reason = "timeout"
-    v_cmd = w_cmd = 0.0
-
-    t_phys = time.perf_counter()
-    world = HuskyWorld(terrain, (float(start[0]), float(start[1])), yaw0, tc)
-    stage["physics"] += time.perf_counter() - t_phys
-    # Wheels leave the heightfield once the base comes within half a width of its border.
-    half = cfg.robot.width_m / 2
-    xmin, xmax, ymin, ymax = terrain.bounds_xy
-    inner = (xmin + half, xmax - half, ymin + half, ymax - half)
+    loop = _ClosedLoop(terrain, goal_xy, cfg, seed, method, record=record_path is not None)
+    loop.start(start_xy)
     try:
         while True:
-            now = world.time_s
-            true_pose = world.pose()
-            localization.update(true_pose)
-            est = localization.estimate(true_pose)
-            v, w = world.velocity()
-            for key, value in zip(
-                TRAJECTORY_KEYS,
-                (now, *true_pose, v, w, v_cmd, w_cmd, est[0], est[1], est[5]),
-                strict=True,
-            ):
-                log[key].append(float(value))
-
-            if math.hypot(*(true_pose[:2] - goal)) <= tc.goal_tolerance_m:
-                end_reason = "goal"
+            loop.observe()
+            reason = loop.end_reason()
+            if reason is not None:
                 break
-            # The robot stops where it believes the goal is (its controller's waypoint
-            # tolerance); had it truly come within the goal tolerance, that was a success above.
-            if math.hypot(*(est[:2] - goal)) <= cfg.controller.waypoint_tolerance_m:
-                end_reason = "localization"
-                break
-            if not (inner[0] <= true_pose[0] <= inner[1] and inner[2] <= true_pose[1] <= inner[3]):
-                end_reason = "off_terrain"
-                break
-            if max(abs(true_pose[3]), abs(true_pose[4])) > tc.tip_angle_rad or not world.upright():
-                end_reason = "tipped"
-                break
-            if now >= tc.timeout_s:
-                end_reason = "timeout"
-                break
-            if now >= tc.stuck_window_s:
-                back = bisect.bisect_left(log["t"], now - tc.stuck_window_s)
-                past = np.array([log["x"][back], log["y"][back]])
-                if math.hypot(*(true_pose[:2] - past)) < tc.stuck_distance_m:
-                    end_reason = "stuck"
+            if loop.plan_due():
+                reason = loop.replan(loop.sense())
+                if reason is not None:
                     break
-
-            end = follower.end_xy
-            near_end = (
-                end is not None
-                and not plan_to_goal
-                and math.hypot(*(est[:2] - end)) <= tc.replan_distance_m
-            )
-            due = now - last_attempt >= tc.min_replan_interval_s and now >= reverse_until
-            if (follower.done or near_end) and due:
-                last_attempt = now
-                t_sense = time.perf_counter()
-                rot = world.rotation()
-                sensor_true = true_pose[:3] + rot @ mount
-                points, _ = lidar.cast(surface, sensor_true, rot, rng["sensor"])
-                sensor_est = sensor_true + (est[:3] - true_pose[:3])
-                scan = Scan(
-                    points=points,
-                    stamp_ns=int(round(now * 1e9)),
-                    frame_id="velodyne",
-                    roll=float(est[3]),
-                    pitch=float(est[4]),
-                    yaw=float(est[5]),
-                    position=sensor_est,
-                    index=len(plan_t),
-                    source=f"trial seed {seed}",
-                )
-                stage["sensing"] += time.perf_counter() - t_sense
-                if record_path is not None:
-                    scans.append(scan)
-                map_pose = scan.pose
-                goal_map = world_to_map_xy(goal, map_pose)
-                step = strategy.step(
-                    scan, (float(goal_map[0]), float(goal_map[1])), rng["planner"] + len(plan_t)
-                )
-                map_times.append(step.map_time_s)
-                plan_times.append(step.plan_time_s)
-                plan_t.append(now)
-                ok = step.plan is not None and step.plan.ok and len(step.plan.waypoints) >= 2
-                plan_status.append(step.plan.status if step.plan is not None else "map failed")
-                if ok:
-                    wp = step.plan.waypoints
-                    world_xy = map_to_world_xy(wp[:, :2], map_pose)
-                    world_wp = np.column_stack([world_xy, wp[:, 2] + map_pose[2]])
-                    plan_waypoints.append(world_wp)
-                    follower.set_path(world_xy)
-                    plan_to_goal = bool(step.plan.goal_reached)
-                    failed_in_row = 0
-                else:
-                    plan_waypoints.append(np.zeros((0, 3)))
-                    failed_in_row += 1
-                    if follower.done:  # standing where no path starts: back up, then retry
-                        reverse_until = now + tc.recovery_reverse_s
-                    if failed_in_row >= tc.max_failed_plans:
-                        end_reason = "no_path"
-                        break
-
-            if now < reverse_until:
-                v_cmd, w_cmd = -tc.recovery_speed_mps, 0.0
-            else:
-                v_cmd, w_cmd = follower.command(est[[0, 1, 5]])
-            t_phys = time.perf_counter()
-            world.command(v_cmd, w_cmd)
-            world.step_for(period_s)
-            stage["physics"] += time.perf_counter() - t_phys
+            loop.drive()
     finally:
-        world.close()
-
-    trajectory = {k: np.asarray(v, dtype=np.float64) for k, v in log.items()}
-    wall_s = time.perf_counter() - wall0
-    metrics = trajectory_metrics(
-        trajectory["t"],
-        np.column_stack([trajectory["x"], trajectory["y"], trajectory["z"]]),
-        trajectory["roll"],
-        trajectory["pitch"],
-        cfg.robot,
-    )
-    final = np.array([trajectory["x"][-1], trajectory["y"][-1]])
-    row: dict[str, Any] = {
-        "success": end_reason == "goal",
-        "end_reason": end_reason,
-        **metrics,
-        "replans": max(len(plan_t) - 1, 0),
-        "plans": len(plan_t),
-        "failed_plans": sum(s not in ("goal", "subgoal") for s in plan_status),
-        "final_goal_distance_m": float(np.hypot(*(final - goal))),
-        "map_time_total_s": float(np.sum(map_times)),
-        "map_time_median_s": float(np.median(map_times)) if map_times else math.nan,
-        "plan_time_total_s": float(np.sum(plan_times)),
-        "plan_time_median_s": float(np.median(plan_times)) if plan_times else math.nan,
-        "physics_time_s": stage["physics"],
-        "sensing_time_s": stage["sensing"],
-        "wall_time_s": wall_s,
-        "real_time_factor": metrics["time_s"] / wall_s if wall_s > 0 else math.nan,
-        "start_x": float(start[0]),
-        "start_y": float(start[1]),
-        "start_yaw": yaw0,
-    }
-    offsets = np.cumsum([0] + [len(w) for w in plan_waypoints])[:-1]
-    plans = {
-        "plan_t": np.asarray(plan_t, dtype=np.float64),
-        "plan_status": np.asarray(plan_status, dtype=str),
-        "plan_offsets": np.asarray(offsets, dtype=np.int64),
-        "plan_waypoints": (np.concatenate(plan_waypoints) if plan_waypoints else np.zeros((0, 3))),
-    }
+        loop.world.remove_robot()
+    result = loop.result(reason)
     if record_path is not None:
-        _record(record_path, scans)
-    return TrialResult(row=row, trajectory=trajectory, plans=plans, scans=scans)
+        _record(record_path, result.scans)
+    return result
+
+
+class _ClosedLoop:
+    """The state of one trial and its steps (see the module doc), in the order ``run_trial``
+    calls them each control period: ``observe``, ``end_reason``, ``plan_due``, ``sense``,
+    ``replan``, ``drive``; ``result`` at the end."""
+
+    def __init__(
+        self,
+        terrain: Terrain,
+        goal_xy: tuple[float, float],
+        cfg: GpnavConfig,
+        seed: int,
+        method: str,
+        record: bool,
+    ) -> None:
+        self.wall0 = time.perf_counter()
+        self.terrain, self.cfg, self.tc, self.seed = terrain, cfg, cfg.trial, seed
+        self.method, self.record = method, record
+        self.rng = _streams(seed)
+        self.goal = np.asarray(goal_xy, float)
+        max_range = cfg.lidar.max_range_m
+        if self.tc.sensor_max_range_m > 0:
+            max_range = min(max_range, self.tc.sensor_max_range_m)
+        self.lidar = Lidar(dataclasses.replace(cfg.lidar, max_range_m=max_range))
+        # The LiDAR sees the raster the physics drives on (bilinear), not the analytic height
+        # function: the same surface, and 10-20x faster to intersect.
+        self.surface = Terrain(terrain.heights, terrain.geometry, terrain.name)
+        self.localization = Localization(self.tc, self.rng["localization"])
+        self.follower = WaypointFollower(cfg.controller)
+        self.period_s = 1.0 / cfg.controller.rate_hz
+        self.mount = np.array([0.0, 0.0, cfg.lidar.mount_height_m])
+        self.log: dict[str, list[float]] = {k: [] for k in TRAJECTORY_KEYS}
+        self.plan_t: list[float] = []
+        self.plan_status: list[str] = []
+        self.plan_waypoints: list[np.ndarray] = []
+        self.map_times: list[float] = []
+        self.plan_times: list[float] = []
+        self.scans: list[Scan] = []
+        self.stage = {"physics": 0.0, "sensing": 0.0}
+        self.failed_in_row = 0
+        self.plan_to_goal = False
+        self.last_attempt = -math.inf
+        self.reverse_until = -math.inf
+        self.v_cmd = self.w_cmd = 0.0
+        # Wheels leave the heightfield once the base comes within half a width of its border.
+        half = cfg.robot.width_m / 2
+        xmin, xmax, ymin, ymax = terrain.bounds_xy
+        self.inner = (xmin + half, xmax - half, ymin + half, ymax - half)
+
+    def start(self, start_xy: tuple[float, float]) -> None:
+        """Jitter the start (seeded), build the method and put the robot down, settled."""
+        from gpnav.simulation.world import shared_world
+
+        tc, jitter = self.tc, self.rng["jitter"]
+        start = np.asarray(start_xy, float) + jitter.uniform(-1, 1, 2) * tc.start_jitter_m
+        yaw0 = math.atan2(self.goal[1] - start[1], self.goal[0] - start[0])
+        yaw0 += float(jitter.uniform(-1, 1)) * tc.start_jitter_yaw_rad
+        self.start_xy, self.yaw0 = (float(start[0]), float(start[1])), yaw0
+        goal = (float(self.goal[0]), float(self.goal[1]))
+        self.strategy = make_method(
+            self.method, self.cfg, MethodContext(self.terrain, self.start_xy, goal)
+        )
+        t_phys = time.perf_counter()
+        self.world = shared_world(self.terrain, self.start_xy, yaw0, tc)
+        self.stage["physics"] += time.perf_counter() - t_phys
+
+    def observe(self) -> None:
+        """Read the true pose and velocity, update the estimate, log the control period."""
+        self.now = self.world.time_s
+        self.true_pose = self.world.pose()
+        self.rot = self.world.rotation()
+        self.localization.update(self.true_pose)
+        self.est = self.localization.estimate(self.true_pose)
+        v, w = self.world.velocity(self.rot)
+        est = self.est
+        values = (self.now, *self.true_pose, v, w, self.v_cmd, self.w_cmd, est[0], est[1], est[5])
+        for key, value in zip(TRAJECTORY_KEYS, values, strict=True):
+            self.log[key].append(float(value))
+
+    def end_reason(self) -> str | None:
+        """Why the trial ends now (one of ``END_REASONS``), or None while it goes on."""
+        tc, pose, now = self.tc, self.true_pose, self.now
+        if math.hypot(*(pose[:2] - self.goal)) <= tc.goal_tolerance_m:
+            return "goal"
+        # The robot stops where it believes the goal is (its controller's waypoint tolerance);
+        # had it truly come within the goal tolerance, that was a success above.
+        if math.hypot(*(self.est[:2] - self.goal)) <= self.cfg.controller.waypoint_tolerance_m:
+            return "localization"
+        x0, x1, y0, y1 = self.inner
+        if not (x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1):
+            return "off_terrain"
+        if max(abs(pose[3]), abs(pose[4])) > tc.tip_angle_rad or not self.rot[2, 2] > 0.0:
+            return "tipped"
+        if now >= tc.timeout_s:
+            return "timeout"
+        if now >= tc.stuck_window_s:
+            back = bisect.bisect_left(self.log["t"], now - tc.stuck_window_s)
+            past = np.array([self.log["x"][back], self.log["y"][back]])
+            if math.hypot(*(pose[:2] - past)) < tc.stuck_distance_m:
+                return "stuck"
+        return None
+
+    def plan_due(self) -> bool:
+        """No path, its end reached, or near the end of a sub-goal path; not too soon after the
+        last attempt, nor while backing up."""
+        tc, now = self.tc, self.now
+        end = self.follower.end_xy
+        near_end = (
+            end is not None
+            and not self.plan_to_goal
+            and math.hypot(*(self.est[:2] - end)) <= tc.replan_distance_m
+        )
+        due = now - self.last_attempt >= tc.min_replan_interval_s and now >= self.reverse_until
+        return (self.follower.done or near_end) and due
+
+    def sense(self) -> Scan:
+        """A LiDAR scan at the true sensor pose, with the estimate's attitude and position."""
+        self.last_attempt = self.now
+        t_sense = time.perf_counter()
+        sensor_true = self.true_pose[:3] + self.rot @ self.mount
+        points, _ = self.lidar.cast(self.surface, sensor_true, self.rot, self.rng["sensor"])
+        sensor_est = sensor_true + (self.est[:3] - self.true_pose[:3])
+        scan = Scan(
+            points=points,
+            stamp_ns=int(round(self.now * 1e9)),
+            frame_id="velodyne",
+            roll=float(self.est[3]),
+            pitch=float(self.est[4]),
+            yaw=float(self.est[5]),
+            position=sensor_est,
+            index=len(self.plan_t),
+            source=f"trial seed {self.seed}",
+        )
+        self.stage["sensing"] += time.perf_counter() - t_sense
+        if self.record:
+            self.scans.append(scan)
+        return scan
+
+    def replan(self, scan: Scan) -> str | None:
+        """The method's map and plan from ``scan``; a new path for the follower, or on failure
+        a back-up; "no_path" after ``max_failed_plans`` failures in a row, else None."""
+        tc = self.tc
+        map_pose = scan.pose
+        goal_map = world_to_map_xy(self.goal, map_pose)
+        step = self.strategy.step(
+            scan, (float(goal_map[0]), float(goal_map[1])), self.rng["planner"] + len(self.plan_t)
+        )
+        self.map_times.append(step.map_time_s)
+        self.plan_times.append(step.plan_time_s)
+        self.plan_t.append(self.now)
+        plan = step.plan
+        self.plan_status.append(plan.status if plan is not None else "map failed")
+        if plan is not None and plan.ok and len(plan.waypoints) >= 2:
+            wp = plan.waypoints
+            world_xy = map_to_world_xy(wp[:, :2], map_pose)
+            self.plan_waypoints.append(np.column_stack([world_xy, wp[:, 2] + map_pose[2]]))
+            self.follower.set_path(world_xy)
+            self.plan_to_goal = bool(plan.goal_reached)
+            self.failed_in_row = 0
+            return None
+        self.plan_waypoints.append(np.zeros((0, 3)))
+        self.failed_in_row += 1
+        if self.follower.done:  # standing where no path starts: back up, then retry
+            self.reverse_until = self.now + tc.recovery_reverse_s
+        return "no_path" if self.failed_in_row >= tc.max_failed_plans else None
+
+    def drive(self) -> None:
+        """The follower's (or the back-up's) command, then one control period of physics."""
+        if self.now < self.reverse_until:
+            self.v_cmd, self.w_cmd = -self.tc.recovery_speed_mps, 0.0
+        else:
+            self.v_cmd, self.w_cmd = self.follower.command(self.est[[0, 1, 5]])
+        t_phys = time.perf_counter()
+        self.world.command(self.v_cmd, self.w_cmd)
+        self.world.step_for(self.period_s)
+        self.stage["physics"] += time.perf_counter() - t_phys
+
+    def result(self, end_reason: str) -> TrialResult:
+        """The trial's metrics row, trajectory arrays and plans."""
+        trajectory = {k: np.asarray(v, dtype=np.float64) for k, v in self.log.items()}
+        wall_s = time.perf_counter() - self.wall0
+        metrics = trajectory_metrics(
+            trajectory["t"],
+            np.column_stack([trajectory["x"], trajectory["y"], trajectory["z"]]),
+            trajectory["roll"],
+            trajectory["pitch"],
+            self.cfg.robot,
+        )
+        final = np.array([trajectory["x"][-1], trajectory["y"][-1]])
+        map_times, plan_times = self.map_times, self.plan_times
+        row: dict[str, Any] = {
+            "success": end_reason == "goal",
+            "end_reason": end_reason,
+            **metrics,
+            "replans": max(len(self.plan_t) - 1, 0),
+            "plans": len(self.plan_t),
+            "failed_plans": sum(s not in ("goal", "subgoal") for s in self.plan_status),
+            "final_goal_distance_m": float(np.hypot(*(final - self.goal))),
+            "map_time_total_s": float(np.sum(map_times)),
+            "map_time_median_s": float(np.median(map_times)) if map_times else math.nan,
+            "plan_time_total_s": float(np.sum(plan_times)),
+            "plan_time_median_s": float(np.median(plan_times)) if plan_times else math.nan,
+            "physics_time_s": self.stage["physics"],
+            "sensing_time_s": self.stage["sensing"],
+            "wall_time_s": wall_s,
+            "real_time_factor": metrics["time_s"] / wall_s if wall_s > 0 else math.nan,
+            "start_x": self.start_xy[0],
+            "start_y": self.start_xy[1],
+            "start_yaw": self.yaw0,
+        }
+        waypoints = self.plan_waypoints
+        offsets = np.cumsum([0] + [len(w) for w in waypoints])[:-1]
+        plans = {
+            "plan_t": np.asarray(self.plan_t, dtype=np.float64),
+            "plan_status": np.asarray(self.plan_status, dtype=str),
+            "plan_offsets": np.asarray(offsets, dtype=np.int64),
+            "plan_waypoints": np.concatenate(waypoints) if waypoints else np.zeros((0, 3)),
+        }
+        return TrialResult(row=row, trajectory=trajectory, plans=plans, scans=self.scans)
 
 
 def _record(path: str | Path, scans: list[Scan]) -> None:

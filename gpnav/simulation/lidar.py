@@ -2,15 +2,22 @@
 
 Rays are marched outward on a shared, slowly growing range grid and the first crossing below the
 surface is refined by bisection, all vectorised over rays. The robot's own body is not part of the
-terrain, so the sensor never sees it.
+terrain, so the sensor never sees it. A raster terrain (no analytic height function, as the trial
+casts against) is sampled by ``_Raster``'s flat-index bilinear lookup, the same surface as
+``Terrain.bilinear`` at a third of its cost.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from gpnav.config import LidarConfig
+from gpnav.grid import GridGeometry
 from gpnav.simulation.terrain import Terrain
+
+BISECTION_STEPS = 12  # range resolution: the marching step / 2**12 (about 0.01 mm)
 
 
 def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -72,6 +79,7 @@ class Lidar:
         order = np.lexsort((k_lo, k_hi))
         idx, k_lo, k_hi = idx[order], k_lo[order], k_hi[order]
         hit_t = np.full(len(world_dirs), np.nan)
+        height = _height_function(terrain)
         for start in range(0, len(idx), chunk):
             sel = slice(start, start + chunk)
             rays = idx[sel]
@@ -81,17 +89,17 @@ class Lidar:
             px = origin[0] + d[:, None, 0] * tt[None, :]
             py = origin[1] + d[:, None, 1] * tt[None, :]
             pz = origin[2] + d[:, None, 2] * tt[None, :]
-            below = (pz <= terrain.height(px, py)) & terrain.inside(px, py)
+            below = (pz <= height(px, py)) & terrain.inside(px, py)
             k = c0 + np.argmax(below, axis=1)
             rows = np.flatnonzero(below.any(axis=1) & (k > 0))
             if rows.size == 0:
                 continue
             lo, hi = t[k[rows] - 1].copy(), t[k[rows]].copy()
             dd = d[rows]
-            for _ in range(12):
+            for _ in range(BISECTION_STEPS):
                 mid = 0.5 * (lo + hi)
                 q = origin + dd * mid[:, None]
-                under = q[:, 2] <= terrain.height(q[:, 0], q[:, 1])
+                under = q[:, 2] <= height(q[:, 0], q[:, 1])
                 hi = np.where(under, mid, hi)
                 lo = np.where(under, lo, mid)
             hit_t[rays[rows]] = 0.5 * (lo + hi)
@@ -130,3 +138,45 @@ def _ray_windows(
         t_hi = np.where((dz >= 0) & (oz > zmax), -np.inf, t_hi)
         t_lo = np.where(down & (oz > zmax), (oz - zmax) / -dz, t_min)
     return np.maximum(t_lo, t_min), np.minimum(t_hi, t_max)
+
+
+class _Raster:
+    """Bilinear heights of a raster terrain (clamped at its border, as ``Terrain.bilinear``) by
+    flat indexing into a copy padded with its edge values."""
+
+    def __init__(self, terrain: Terrain) -> None:
+        g = terrain.geometry
+        self.x0, self.y0 = g.origin_xy
+        self.inv = 1.0 / g.resolution_m
+        self.h, self.w = g.shape
+        self.flat = np.pad(terrain.heights, ((0, 1), (0, 1)), mode="edge").ravel()
+        self.stride = self.w + 1
+
+    def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        fc = np.clip((x - self.x0) * self.inv, 0, self.w - 1)
+        fr = np.clip((y - self.y0) * self.inv, 0, self.h - 1)
+        c0 = fc.astype(np.int64)
+        r0 = fr.astype(np.int64)
+        tc = fc - c0
+        tr = fr - r0
+        i = r0 * self.stride + c0
+        z = self.flat
+        top = z[i] + (z[i + 1] - z[i]) * tc
+        bottom = z[i + self.stride] + (z[i + self.stride + 1] - z[i + self.stride]) * tc
+        return top + (bottom - top) * tr
+
+
+def _height_function(terrain: Terrain) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The terrain's height function; for a raster, a ``_Raster`` of it, kept for the next scan
+    of the same heights."""
+    if terrain.height_fn is not None:
+        return terrain.height
+    key = (terrain.heights, terrain.geometry)
+    if _LAST_RASTER and _LAST_RASTER[0][0] is key[0] and _LAST_RASTER[0][1] == key[1]:
+        return _LAST_RASTER[0][2]
+    raster = _Raster(terrain)
+    _LAST_RASTER[:] = [(key[0], key[1], raster)]
+    return raster
+
+
+_LAST_RASTER: list[tuple[np.ndarray, GridGeometry, _Raster]] = []

@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
 
@@ -75,54 +76,76 @@ class HuskyWorld:
             import pybullet_data
 
         self._p = p
+        self._urdf = os.path.join(pybullet_data.getDataPath(), "husky", "husky.urdf")
         self.cfg = cfg or TrialConfig()
         self.terrain = terrain
-        self.dt_s = 1.0 / self.cfg.physics_hz
-        self.time_s = 0.0
+        self.robot: int | None = None
         self.client = p.connect(p.DIRECT)
-        cid = self.client
         try:
-            p.setGravity(0, 0, -9.81, physicsClientId=cid)
-            p.setTimeStep(self.dt_s, physicsClientId=cid)
+            p.setGravity(0, 0, -9.81, physicsClientId=self.client)
             # Pyramid friction: with the cone model a skid-steered Husky on a heightfield often
             # cannot turn at all (measured); the pyramid gives consistent skid turning.
             p.setPhysicsEngineParameter(
-                deterministicOverlappingPairs=1, enableConeFriction=0, physicsClientId=cid
+                deterministicOverlappingPairs=1, enableConeFriction=0, physicsClientId=self.client
             )
             self.ground = self._add_heightfield(terrain)
-            z0 = float(terrain.height(np.array(start_xy[0]), np.array(start_xy[1])))
-            orn = p.getQuaternionFromEuler([0.0, 0.0, start_yaw_rad])
-            with _quiet_stdio():
-                self.robot = p.loadURDF(
-                    os.path.join(pybullet_data.getDataPath(), "husky", "husky.urdf"),
-                    [start_xy[0], start_xy[1], z0 + 0.35],
-                    orn,
-                    physicsClientId=cid,
-                )
-            p.changeDynamics(
-                self.robot,
-                -1,
-                activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
-                physicsClientId=cid,
-            )
-            for j in WHEEL_JOINTS:
-                p.changeDynamics(
-                    self.robot,
-                    j,
-                    lateralFriction=self.cfg.lateral_friction,
-                    rollingFriction=self.cfg.rolling_friction,
-                    spinningFriction=self.cfg.spinning_friction,
-                    anisotropicFriction=[1.0, self.cfg.wheel_axial_friction_scale, 1.0],
-                    contactStiffness=self.cfg.wheel_contact_stiffness,
-                    contactDamping=self.cfg.wheel_contact_damping,
-                    physicsClientId=cid,
-                )
-            self.command(0.0, 0.0)
-            self.step_for(self.cfg.settle_s)
-            self.time_s = 0.0
+            self.ground_key = _ground_key(terrain, self.cfg)
+            self.reset(start_xy, start_yaw_rad, self.cfg)
         except Exception:
             self.close()
             raise
+
+    def reset(
+        self, start_xy: tuple[float, float], start_yaw_rad: float, cfg: TrialConfig | None = None
+    ) -> None:
+        """A new Husky at ``start_xy`` heading ``start_yaw_rad``, settled for ``settle_s``, the
+        clock at 0; the heightfield stays. The old robot is removed first, so the new one meets
+        a world with the same bodies and no contacts, as a fresh world would hold."""
+        p, cid = self._p, self.client
+        self.cfg = cfg or self.cfg
+        if _ground_key(self.terrain, self.cfg) != self.ground_key:
+            raise GpnavError("HuskyWorld.reset: the ground's friction settings changed")
+        self.remove_robot()
+        self.dt_s = 1.0 / self.cfg.physics_hz
+        p.setTimeStep(self.dt_s, physicsClientId=cid)
+        z0 = float(self.terrain.height(np.array(start_xy[0]), np.array(start_xy[1])))
+        orn = p.getQuaternionFromEuler([0.0, 0.0, start_yaw_rad])
+        # The URDF's wheels are cylinders; without this flag PyBullet replaces them by convex
+        # hulls of many vertices, a coarser and (measured) 1.4x slower contact against the ground.
+        flags = p.URDF_USE_IMPLICIT_CYLINDER if self.cfg.implicit_cylinders else 0
+        with _quiet_stdio():
+            self.robot = p.loadURDF(
+                self._urdf,
+                [start_xy[0], start_xy[1], z0 + 0.35],
+                orn,
+                flags=flags,
+                physicsClientId=cid,
+            )
+        p.changeDynamics(
+            self.robot, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=cid
+        )
+        for j in WHEEL_JOINTS:
+            p.changeDynamics(
+                self.robot,
+                j,
+                lateralFriction=self.cfg.lateral_friction,
+                rollingFriction=self.cfg.rolling_friction,
+                spinningFriction=self.cfg.spinning_friction,
+                anisotropicFriction=[1.0, self.cfg.wheel_axial_friction_scale, 1.0],
+                contactStiffness=self.cfg.wheel_contact_stiffness,
+                contactDamping=self.cfg.wheel_contact_damping,
+                physicsClientId=cid,
+            )
+        self.time_s = 0.0
+        self.command(0.0, 0.0)
+        self.step_for(self.cfg.settle_s)
+        self.time_s = 0.0
+
+    def remove_robot(self) -> None:
+        """Take the Husky out of the world (the heightfield stays for the next ``reset``)."""
+        if self.robot is not None and self.client is not None:
+            self._p.removeBody(self.robot, physicsClientId=self.client)
+        self.robot = None
 
     def _add_heightfield(self, terrain: Terrain) -> int:
         p, cid = self._p, self.client
@@ -187,10 +210,11 @@ class HuskyWorld:
         _, orn = self._p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
         return np.asarray(self._p.getMatrixFromQuaternion(orn), dtype=np.float64).reshape(3, 3)
 
-    def velocity(self) -> tuple[float, float]:
-        """Forward speed along the base's heading (m/s) and yaw rate about the fixed z (rad/s)."""
+    def velocity(self, rotation: np.ndarray | None = None) -> tuple[float, float]:
+        """Forward speed along the base's heading (m/s) and yaw rate about the fixed z (rad/s);
+        ``rotation`` (from ``rotation()``) saves a second query of the orientation."""
         lin, ang = self._p.getBaseVelocity(self.robot, physicsClientId=self.client)
-        forward = self.rotation()[:, 0]
+        forward = (self.rotation() if rotation is None else rotation)[:, 0]
         return float(np.dot(lin, forward)), float(ang[2])
 
     def upright(self) -> bool:
@@ -210,6 +234,8 @@ class HuskyWorld:
 
     def close(self) -> None:
         """Disconnect the client (idempotent)."""
+        if _SHARED.get("world") is self:
+            _SHARED.clear()
         if getattr(self, "client", None) is not None:
             try:
                 self._p.disconnect(physicsClientId=self.client)
@@ -221,3 +247,46 @@ class HuskyWorld:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _ground_key(terrain: Terrain, cfg: TrialConfig) -> tuple[Any, ...]:
+    """What the heightfield body depends on: the raster (by identity) and its friction."""
+    return (
+        id(terrain.heights),
+        terrain.geometry,
+        cfg.lateral_friction,
+        cfg.rolling_friction,
+        cfg.spinning_friction,
+    )
+
+
+_SHARED: dict[str, HuskyWorld] = {}
+
+
+def shared_world(
+    terrain: Terrain,
+    start_xy: tuple[float, float],
+    start_yaw_rad: float,
+    cfg: TrialConfig | None = None,
+) -> HuskyWorld:
+    """This process's world, reset with a new Husky at the start, when it already holds
+    ``terrain`` (the same raster object) with the same ground friction; else a new world, which
+    replaces it. A worker that runs many trials on one terrain builds its heightfield once (on
+    environment B, 1-2 s a trial otherwise). Do not ``close`` it: ``close_shared_world`` does."""
+    cfg = cfg or TrialConfig()
+    world = _SHARED.get("world")
+    if world is not None and world.client is not None and world.terrain is terrain:
+        if world.ground_key == _ground_key(terrain, cfg):
+            world.reset(start_xy, start_yaw_rad, cfg)
+            return world
+    close_shared_world()
+    world = HuskyWorld(terrain, start_xy, start_yaw_rad, cfg)
+    _SHARED["world"] = world
+    return world
+
+
+def close_shared_world() -> None:
+    """Disconnect this process's shared world, if any."""
+    world = _SHARED.pop("world", None)
+    if world is not None:
+        world.close()
