@@ -1,4 +1,5 @@
-"""Many trials of one task in a process pool, written so an interrupted run resumes.
+"""Many trials of one scenario on a backend (``gpnav.evaluation.backends``), written so an
+interrupted run resumes.
 
 Outputs in ``out_dir`` (each written atomically):
 
@@ -12,15 +13,14 @@ Outputs in ``out_dir`` (each written atomically):
 - ``bags/trial_NNN/`` (with ``record``): the trial's scans as a ROS2 MCAP bag.
 
 Trial i runs with seed ``seed + i``. A trial counts as done when both its CSV row and its
-trajectory exist; a rerun with the same configuration runs only the missing ones.
+trajectory exist; a rerun with the same configuration runs only the missing ones. Workers return
+their results and only this process writes, so every backend resumes and writes alike.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import csv
 import io
-import multiprocessing as mp
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,10 +30,11 @@ import numpy as np
 
 from gpnav import __version__
 from gpnav.atomic import write_json, write_npz, write_text
-from gpnav.config import GpnavConfig, to_dict
+from gpnav.config import to_dict
 from gpnav.errors import ConfigError, InputError
+from gpnav.evaluation.backends import Backend, TrialOutput, TrialSpec, jobs_for
 from gpnav.evaluation.metrics import summarise
-from gpnav.simulation.terrain import Terrain
+from gpnav.evaluation.scenario import Scenario
 
 FIRST_COLUMNS = (
     "trial",
@@ -47,20 +48,6 @@ FIRST_COLUMNS = (
     "max_pitch",
     "replans",
 )
-
-
-@dataclass
-class TrialSpec:
-    """What every trial of a run shares (picklable, sent to the workers)."""
-
-    terrain: Terrain | None  # None: the named environment, rebuilt in each worker
-    env: str | None
-    start_xy: tuple[float, float]
-    goal_xy: tuple[float, float]
-    cfg: GpnavConfig
-    method: str
-    out_dir: Path
-    record: bool
 
 
 @dataclass
@@ -81,39 +68,13 @@ def bag_path(out_dir: Path, trial: int) -> Path:
     return Path(out_dir) / "bags" / f"trial_{trial:03d}"
 
 
-def _terrain(spec: TrialSpec) -> Terrain:
-    if spec.terrain is not None:
-        return spec.terrain
-    from gpnav.simulation.environments import environment
+def write_output(out_dir: Path, out: TrialOutput) -> None:
+    """A finished trial's trajectory (and bag) under ``out_dir``, atomically."""
+    write_npz(trajectory_path(out_dir, out.trial), **out.arrays, row=np.asarray(str(out.row)))
+    if out.scans:
+        from gpnav.evaluation.trial import record_scans
 
-    return environment(spec.env or "")
-
-
-def _run_one(spec: TrialSpec, trial: int, seed: int) -> dict[str, Any]:
-    """One trial in a worker: run it, write its trajectory, return its CSV row."""
-    import torch
-
-    from gpnav.evaluation.trial import run_trial
-
-    torch.set_num_threads(1)
-    record = bag_path(spec.out_dir, trial) if spec.record else None
-    result = run_trial(
-        _terrain(spec),
-        spec.start_xy,
-        spec.goal_xy,
-        spec.cfg,
-        seed,
-        record_path=record,
-        method=spec.method,
-    )
-    row = {"trial": trial, "seed": seed, **result.row}
-    write_npz(
-        trajectory_path(spec.out_dir, trial),
-        **result.trajectory,
-        **result.plans,
-        row=np.asarray(str(row)),
-    )
-    return row
+        record_scans(bag_path(out_dir, out.trial), out.scans)
 
 
 def _format(value: Any) -> str:
@@ -169,6 +130,7 @@ def write_trials_csv(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def _oracle_length(spec: TrialSpec) -> float | None:
+    from gpnav.evaluation.backends import _terrain
     from gpnav.evaluation.oracle import oracle_path
 
     try:
@@ -176,6 +138,24 @@ def _oracle_length(spec: TrialSpec) -> float | None:
     except InputError:
         return None  # start or goal outside the terrain (run_trial reports that first)
     return None if path is None else float(path.length_m)  # None: no safe path exists
+
+
+def _header(scenario: Scenario, spec: TrialSpec, seed: int) -> dict[str, Any]:
+    """What summary.json says of the run before its results; what a resumed run must match."""
+    path = scenario.terrain_path
+    return {
+        "gpnav_version": __version__,
+        "env": scenario.env if scenario.env is not None else scenario.terrain.name,
+        "terrain": None if path is None else str(Path(path).resolve()),
+        "terrain_apron_m": scenario.apron_m,
+        "task": scenario.label,
+        "start": list(spec.start_xy),
+        "goal": list(spec.goal_xy),
+        "method": spec.method,
+        "localization": spec.cfg.trial.localization,
+        "seed": seed,
+        "config": to_dict(spec.cfg),
+    }
 
 
 def _check_resumable(out_dir: Path, header: dict[str, Any]) -> None:
@@ -196,53 +176,40 @@ def _check_resumable(out_dir: Path, header: dict[str, Any]) -> None:
 
 
 def run_trials(
+    scenario: Scenario,
     n: int,
-    cfg: GpnavConfig,
-    out_dir: str | Path,
-    start_xy: tuple[float, float],
-    goal_xy: tuple[float, float],
-    env: str | None = None,
-    terrain: Terrain | None = None,
-    task: str | None = None,
+    out_dir: str | Path | None = None,
     seed: int = 0,
-    workers: int = 1,
-    record: bool = False,
     method: str = "gp-rrt",
+    record: bool = False,
+    backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
-    terrain_path: str | Path | None = None,
-    terrain_apron_m: float = 0.0,
 ) -> RunSummary:
-    """Run trials 0..n-1 (seed + i) of one task on ``env`` (a name) or ``terrain``.
+    """Run trials 0..n-1 (seed + i) of ``scenario`` with ``method`` into ``out_dir`` (default
+    ``scenario.default_dir(method)``) on ``backend`` (default: this process alone).
 
     Trials already in ``out_dir`` are kept. ``progress(done, n)`` is called as trials finish.
-    ``terrain_path``, the file ``terrain`` was loaded from (with ``terrain_apron_m``), is
-    recorded for the report.
     """
     from gpnav.evaluation.methods import METHODS
 
     if n < 1:
         raise ConfigError(f"the number of trials must be at least 1, got {n}")
-    if workers < 1:
-        raise ConfigError(f"workers must be at least 1, got {workers}")
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r} (known: {', '.join(sorted(METHODS))})")
-    if (terrain is None) == (env is None):
+    if (scenario.terrain is None) == (scenario.env is None):
         raise ConfigError("give exactly one of an environment name and a terrain")
-    out_dir = Path(out_dir)
-    spec = TrialSpec(terrain, env, tuple(start_xy), tuple(goal_xy), cfg, method, out_dir, record)
-    header = {
-        "gpnav_version": __version__,
-        "env": env if env is not None else terrain.name,
-        "terrain": None if terrain_path is None else str(Path(terrain_path).resolve()),
-        "terrain_apron_m": terrain_apron_m,
-        "task": task,
-        "start": list(spec.start_xy),
-        "goal": list(spec.goal_xy),
-        "method": method,
-        "localization": cfg.trial.localization,
-        "seed": seed,
-        "config": to_dict(cfg),
-    }
+    out_dir = Path(out_dir) if out_dir is not None else scenario.default_dir(method)
+    cfg, terrain = scenario.cfg, scenario.terrain
+    spec = TrialSpec(
+        terrain,
+        scenario.env,
+        tuple(scenario.start_xy),
+        tuple(scenario.goal_xy),
+        cfg,
+        method,
+        record,
+    )
+    header = _header(scenario, spec, seed)
     _check_resumable(out_dir, header)
     csv_path = out_dir / "trials.csv"
     rows = {
@@ -257,27 +224,16 @@ def run_trials(
         progress(len(rows), n)
     ran: list[int] = []
 
-    def finish(row: dict[str, Any]) -> None:
+    def finish(out: TrialOutput) -> None:
+        write_output(out_dir, out)
+        row = out.row
         rows[int(row["trial"])] = row
         ran.append(int(row["trial"]))
         write_trials_csv(csv_path, list(rows.values()))
         if progress is not None:
             progress(len(rows), n)
 
-    if workers == 1 or len(todo) <= 1:
-        for i in todo:
-            finish(_run_one(spec, i, seed + i))
-    else:
-        ctx = mp.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
-            futures = [pool.submit(_run_one, spec, i, seed + i) for i in todo]
-            try:
-                for fut in cf.as_completed(futures):
-                    finish(fut.result())
-            except BaseException:
-                for fut in futures:
-                    fut.cancel()
-                raise
+    (backend or Backend()).run(jobs_for(spec, todo, seed), finish)
     ordered = [rows[i] for i in sorted(rows)]
     summary = {
         **header,

@@ -130,16 +130,19 @@ def run_trial(
     seed: int,
     record_path: str | Path | None = None,
     method: str = "gp-rrt",
+    keep_scans: bool = False,
 ) -> TrialResult:
     """Drive from ``start_xy`` to ``goal_xy`` (fixed frame, m) on ``terrain``; see the module doc.
 
     With ``record_path`` the trial's scans (with attitude and estimated pose) are written there as
-    a ROS2 MCAP bag that ``gpnav map`` reads. The PyBullet world is this process's shared one
+    a ROS2 MCAP bag that ``gpnav map`` reads; ``keep_scans`` keeps them in the result without
+    writing them. The PyBullet world is this process's shared one
     (``shared_world``): a worker's next trial on the same terrain keeps its heightfield.
     """
     _check_point(terrain, start_xy, "start")
     _check_point(terrain, goal_xy, "goal")
-    loop = _ClosedLoop(terrain, goal_xy, cfg, seed, method, record=record_path is not None)
+    record = keep_scans or record_path is not None
+    loop = _ClosedLoop(terrain, goal_xy, cfg, seed, method, record=record)
     loop.start(start_xy)
     try:
         while True:
@@ -156,7 +159,7 @@ def run_trial(
         loop.world.remove_robot()
     result = loop.result(reason)
     if record_path is not None:
-        _record(record_path, result.scans)
+        record_scans(record_path, result.scans)
     return result
 
 
@@ -380,7 +383,8 @@ class _ClosedLoop:
         return TrialResult(row=row, trajectory=trajectory, plans=plans, scans=self.scans)
 
 
-def _record(path: str | Path, scans: list[Scan]) -> None:
+def record_scans(path: str | Path, scans: list[Scan]) -> None:
+    """A trial's scans as a ROS2 MCAP bag at ``path`` (nothing for no scans)."""
     from gpnav.ingest.writers import write_bag
 
     if not scans:

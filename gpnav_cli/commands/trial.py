@@ -11,6 +11,7 @@ import typer
 from gpnav_cli.common import cli_errors, console, parse_xy
 
 if TYPE_CHECKING:
+    from gpnav.evaluation.backends import Backend
     from gpnav.evaluation.scenario import Scenario
 
 
@@ -31,7 +32,18 @@ def trial(
             "each runs the same seeds into its own folder (suffix -<method>[-noisy]).",
         ),
     ] = "gp-rrt",
-    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = 1,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", min=1, help="Worker processes (default: the CPU count)."),
+    ] = None,
+    backend: Annotated[
+        str,
+        typer.Option("--backend", help="local (a process pool) or ray (needs gpnav[ray])."),
+    ] = "local",
+    address: Annotated[
+        str | None,
+        typer.Option("--address", help="Ray cluster address (default: a local Ray for the run)."),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Base seed; trial i uses seed + i.")] = 0,
     out: Annotated[
         Path | None,
@@ -83,13 +95,16 @@ def trial(
         overrides={"trial": {"localization": localization}} if localization is not None else None,
         apron_m=apron,
     )
-    for name in methods:
-        out_dir = run_folder(out, name, scenario.cfg) if out else scenario.default_dir(name)
-        _run_method(scenario, name, out_dir, n, seed, workers, record)
+    from gpnav.evaluation.backends import make_backend
+
+    with make_backend(backend, workers, address) as pool:
+        for name in methods:
+            out_dir = run_folder(out, name, scenario.cfg) if out else scenario.default_dir(name)
+            _run_method(scenario, name, out_dir, n, seed, pool, record)
 
 
 def _run_method(
-    scenario: Scenario, method: str, out_dir: Path, n: int, seed: int, workers: int, record: bool
+    scenario: Scenario, method: str, out_dir: Path, n: int, seed: int, pool: Backend, record: bool
 ) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
@@ -103,21 +118,7 @@ def _run_method(
             bar.update(job, completed=done, total=total)
 
         run = run_trials(
-            n,
-            scenario.cfg,
-            out_dir,
-            scenario.start_xy,
-            scenario.goal_xy,
-            env=scenario.env,
-            terrain=scenario.terrain,
-            task=scenario.label,
-            seed=seed,
-            workers=workers,
-            record=record,
-            method=method,
-            progress=progress,
-            terrain_path=scenario.terrain_path,
-            terrain_apron_m=scenario.apron_m,
+            scenario, n, out_dir, seed, method, record=record, backend=pool, progress=progress
         )
     s = run.summary
     m = s.get("metrics_success") or {}

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from gpnav.config import GpnavConfig, TrialConfig, merge
 from gpnav.evaluation.runner import read_trials_csv, run_trials, trajectory_path, write_trials_csv
+from gpnav.evaluation.scenario import Scenario
 from gpnav.evaluation.trial import WALL_CLOCK_KEYS
 from gpnav.grid import GridGeometry
 from gpnav.simulation.localization import Localization
@@ -35,6 +36,12 @@ def small_cfg() -> GpnavConfig:
     )
 
 
+def scenario(cfg: GpnavConfig | None = None, goal_xy: tuple[float, float] = GOAL) -> Scenario:
+    """The gentle terrain from START to ``goal_xy`` with ``small_cfg``."""
+    cfg = cfg or small_cfg()
+    return Scenario(cfg, START, goal_xy, None, gentle(), "custom", "gentle")
+
+
 def _simulated(row: dict) -> dict:
     return {k: v for k, v in row.items() if k not in WALL_CLOCK_KEYS}
 
@@ -43,7 +50,7 @@ def _simulated(row: dict) -> dict:
 def run_dir(tmp_path_factory):
     torch.set_num_threads(1)
     out = tmp_path_factory.mktemp("trial") / "run"
-    summary = run_trials(2, small_cfg(), out, START, GOAL, terrain=gentle(), seed=5)
+    summary = run_trials(scenario(), 2, out, seed=5)
     return out, summary
 
 
@@ -78,12 +85,12 @@ def test_resume_reruns_only_missing_trials_with_the_same_results(run_dir, tmp_pa
     rows = read_trials_csv(copy / "trials.csv")
     trajectory_path(copy, 0).unlink()  # trial 0 lost its trajectory
     write_trials_csv(copy / "trials.csv", [rows[0]])  # trial 1 lost its row
-    again = run_trials(2, small_cfg(), copy, START, GOAL, terrain=gentle(), seed=5)
+    again = run_trials(scenario(), 2, copy, seed=5)
     assert again.ran == [0, 1] and again.skipped == []
     new = read_trials_csv(copy / "trials.csv")
     # The same seed repeats the same trial exactly (everything but wall-clock timings).
     assert [_simulated(r) for r in new] == [_simulated(r) for r in rows]
-    kept = run_trials(2, small_cfg(), copy, START, GOAL, terrain=gentle(), seed=5)
+    kept = run_trials(scenario(), 2, copy, seed=5)
     assert kept.ran == [] and kept.skipped == [0, 1]
 
 
@@ -92,7 +99,7 @@ def test_resume_refuses_a_folder_of_another_run(run_dir):
     from gpnav.errors import ConfigError
 
     with pytest.raises(ConfigError, match="different run"):
-        run_trials(2, small_cfg(), out, START, (4.0, 2.0), terrain=gentle(), seed=5)
+        run_trials(scenario(goal_xy=(4.0, 2.0)), 2, out, seed=5)
 
 
 def test_noisy_localization_drifts_with_distance_and_is_seeded():

@@ -27,6 +27,7 @@ def real_reports(tmp_path_factory) -> Path:
 
     from gpnav.config import GpnavConfig, merge
     from gpnav.evaluation.runner import run_trials
+    from gpnav.evaluation.scenario import Scenario
     from gpnav.ingest.sample import sample_terrain
     from gpnav.mapping.pipeline import map_input
 
@@ -56,16 +57,8 @@ def real_reports(tmp_path_factory) -> Path:
         GpnavConfig(),
         {"trial": {"timeout_s": 20.0}, "planner": {"iterations": 300, "tau_crit": 0.6}},
     )
-    run_trials(
-        n=1,
-        cfg=cfg,
-        out_dir=root / "trial-sample-gentle",
-        start_xy=(-2.0, -1.0),
-        goal_xy=(0.5, 0.0),
-        terrain=sample_terrain(),
-        task="gentle",
-        seed=0,
-    )
+    scenario = Scenario(cfg, (-2.0, -1.0), (0.5, 0.0), None, sample_terrain(), "gentle", "sample")
+    run_trials(scenario, 1, root / "trial-sample-gentle", seed=0)
     return root
 
 
