@@ -6,7 +6,7 @@ from __future__ import annotations
 import typer
 
 from gpnav import __version__
-from gpnav_cli.commands import info, map, plan, report, trial
+from gpnav_cli.commands import info, map, plan, report, sweep, trial
 
 app = typer.Typer(
     name="gpnav",
@@ -38,6 +38,7 @@ app.command("map")(map.map_command)
 app.command("plan")(plan.plan)
 app.command("trial")(trial.trial)
 app.command("report")(report.report)
+app.command("sweep")(sweep.sweep)
 
 if __name__ == "__main__":
     app()

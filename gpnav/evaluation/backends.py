@@ -229,18 +229,9 @@ class RayBackend(Backend):
     def _start(self) -> None:
         ray = self.ray
         if not ray.is_initialized():
-            env_vars = {"OMP_NUM_THREADS": "1"}
-            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-            if self.address is None:
-                kwargs["num_cpus"] = self.workers
-                # Local workers import gpnav from where this process did.
-                root = str(Path(__file__).resolve().parents[2])
-                env_vars["PYTHONPATH"] = os.pathsep.join(
-                    p for p in (root, os.environ.get("PYTHONPATH", "")) if p
-                )
-            kwargs["runtime_env"] = {"env_vars": env_vars}
+            options = ray_init_options(self.workers if self.address is None else None)
             try:
-                ray.init(address=self.address, **kwargs)
+                ray.init(address=self.address, **options)
             except (ConnectionError, RuntimeError, ValueError) as exc:
                 where = self.address or "a local Ray"
                 raise ConfigError(f"cannot start or reach {where}: {exc}") from None
@@ -304,6 +295,21 @@ class RayBackend(Backend):
         if self._started:
             self.ray.shutdown()
             self._started = False
+
+
+def ray_init_options(num_cpus: int | None) -> dict[str, Any]:
+    """``ray.init`` options: no dashboard, worker logs kept out of the terminal, one thread a
+    worker; for a local Ray (``num_cpus``), workers import gpnav from where this process did."""
+    env_vars = {"OMP_NUM_THREADS": "1"}
+    options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+    if num_cpus is not None:
+        options["num_cpus"] = num_cpus
+        root = str(Path(__file__).resolve().parents[2])
+        env_vars["PYTHONPATH"] = os.pathsep.join(
+            p for p in (root, os.environ.get("PYTHONPATH", "")) if p
+        )
+    options["runtime_env"] = {"env_vars": env_vars}
+    return options
 
 
 def make_backend(name: str = "local", workers: int | None = None, address: str | None = None):

@@ -77,7 +77,8 @@ def write_output(out_dir: Path, out: TrialOutput) -> None:
         record_scans(bag_path(out_dir, out.trial), out.scans)
 
 
-def _format(value: Any) -> str:
+def format_cell(value: Any) -> str:
+    """A value as a trials.csv cell (bools as True/False, floats by repr)."""
     if isinstance(value, bool | np.bool_):
         return str(bool(value))
     if isinstance(value, float | np.floating):
@@ -125,7 +126,7 @@ def write_trials_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     writer = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
     writer.writeheader()
     for r in rows:
-        writer.writerow({k: _format(r.get(k, "")) for k in keys})
+        writer.writerow({k: format_cell(r.get(k, "")) for k in keys})
     write_text(path, buf.getvalue())
 
 
