@@ -347,6 +347,8 @@ def build_report(
     of trials whose summary names no environment or terrain.
 
     A folder that is no gpnav run raises ``InputError``; so does an empty selection."""
+    from gpnav.reporting.sweep_figure import split_sweeps, sweep_section
+
     out = Path(out_dir)
     if run_dirs:
         paths = [Path(p) for p in run_dirs]
@@ -356,6 +358,7 @@ def build_report(
             raise InputError(
                 "no gpnav run folders found (run gpnav map, plan or trial)", reports_root
             )
+    sweeps, paths = split_sweeps(paths)  # a gpnav sweep folder: its figure (the end)
     runs = load_runs(paths)
     terrain_override = resolve_terrain(terrain)
     b = ReportBuilder(out)
@@ -368,6 +371,9 @@ def build_report(
     frame_section(b, runs, frame, terrain_override)
     step("stage times")
     _stage_section(b, runs)
+    if sweeps:
+        step("sweeps")
+        sweep_section(b, sweeps)
     step("HTML and Markdown")
     b.sections.sort(
         key=lambda sec: next(
@@ -378,6 +384,7 @@ def build_report(
     from gpnav.reporting.html import render_html, render_markdown
 
     html_path, md_path = out / "report.html", out / "report.md"
+    paths = sweeps + paths
     write_text(html_path, render_html(b.sections, runs, paths))
     write_text(md_path, render_markdown(b.sections, runs, paths))
     write_json(

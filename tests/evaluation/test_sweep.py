@@ -74,6 +74,11 @@ def test_a_two_by_one_sweep_writes_two_rows_and_resumes(sweep_file, tmp_path):
     assert [{k: v for k, v in r.items() if k not in timing} for r in _rows(out / "sweep.csv")] == [
         {k: v for k, v in r.items() if k not in timing} for r in rows
     ]
+    report = CliRunner().invoke(app, ["report", str(out), "--out", str(tmp_path / "report")])
+    assert report.exit_code == 0, report.output
+    png = tmp_path / "report" / "figures" / "sweep_sweep.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "Sweep sweep" in (tmp_path / "report" / "report.md").read_text()
 
 
 @pytest.mark.parametrize(
