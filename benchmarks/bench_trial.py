@@ -1,66 +1,139 @@
-"""Real-time factor of closed-loop trials, overall and per stage (physics, sensing, map, plan).
+"""Real-time factor of closed-loop trials on one core, overall and per stage, before and after.
 
-    python benchmarks/bench_trial.py [--task T3] [--seeds 3] [--timeout 60] [--physics-hz 240 120]
+    python benchmarks/bench_trial.py [--task T3] [--seeds 3] [--timeout S] [--baseline REF]
 
-Runs each seed of the task once per physics rate on one core (torch threads 1) and prints, per
-rate, the median over seeds of: simulated seconds, wall seconds, real-time factor (simulated over
-wall), and each stage's share of the wall time. The target is a real-time factor of at least 5.
+Variants, run side by side (for each seed, each variant in turn, each in its own process with one
+torch thread and ``OMP_NUM_THREADS=1``):
+
+- ``baseline``: the code of git revision REF (``--baseline``, e.g. the commit before a change),
+  extracted to a temporary folder; left out without ``--baseline``.
+- ``old-settings``: this code with the physics settings before issue 13 (240 Hz, wheels as
+  PyBullet's convex hulls) and a new PyBullet world for the trial, as every trial built before.
+- ``default``: this code as ``gpnav trial`` runs it: default settings, and the worker's world
+  (heightfield) kept from an earlier trial, as every trial after a worker's first finds it.
+
+Each process first runs a 2 s warm-up trial (imports, the terrain, and for ``default`` its
+heightfield), then the timed trial. Printed per variant: the median over seeds of simulated
+seconds, wall seconds, real-time factor (simulated over wall), CPU seconds of the process and the
+real-time factor over them (what one core gives when other processes share it), each stage's
+wall seconds (physics includes building the world; sensing is the ray casting) and end reasons.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
+
+WORKER = r"""
+import json, sys
 import torch
+torch.set_num_threads(1)
+from gpnav.config import GpnavConfig, merge
+from gpnav.evaluation.trial import run_trial
+from gpnav.simulation.environments import ENV_PRESETS, environment, task
+name, seed, timeout, variant = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
+t = task(name)
+terrain = environment(t.env)
+over = {"trial": {"timeout_s": timeout}} if timeout > 0 else {}
+if variant == "old-settings":
+    over.setdefault("trial", {}).update({"physics_hz": 240.0, "implicit_cylinders": False})
+cfg = merge(merge(GpnavConfig(), ENV_PRESETS[t.env]), over)
+warm = merge(cfg, {"trial": {"timeout_s": 2.0}})
+run_trial(terrain, t.start_xy, t.goal_xy, warm, 1000 + seed)
+if variant == "old-settings":
+    from gpnav.simulation.world import close_shared_world
+    close_shared_world()  # a new world for the timed trial
+import time
+cpu0 = time.process_time()
+row = run_trial(terrain, t.start_xy, t.goal_xy, cfg, seed).row
+row["cpu_time_s"] = time.process_time() - cpu0
+print("ROW " + json.dumps({k: v for k, v in row.items() if not isinstance(v, bool)}
+                          | {"success": bool(row["success"])}))
+"""
+
+STAGES = (
+    ("physics", "physics_time_s"),
+    ("sensing", "sensing_time_s"),
+    ("map", "map_time_total_s"),
+    ("plan", "plan_time_total_s"),
+)
+
+
+def _extract(ref: str, into: Path) -> Path:
+    """The gpnav package of git revision ``ref`` under ``into``."""
+    archive = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", ref, "gpnav"], capture_output=True, check=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into
+
+
+def _run(code_root: Path, args: argparse.Namespace, seed: int, variant: str) -> dict:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(code_root)}
+    out = subprocess.run(
+        [sys.executable, "-c", WORKER, args.task, str(seed), str(args.timeout or 0), variant],
+        cwd=code_root,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    lines = [x for x in out.stdout.splitlines() if x.startswith("ROW ")]
+    if out.returncode != 0 or not lines:
+        raise SystemExit(f"{variant} seed {seed} failed:\n{out.stderr[-2000:]}")
+    return json.loads(lines[-1][4:])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="T3")
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--timeout", type=float, default=60.0, help="simulated seconds a trial")
-    parser.add_argument("--physics-hz", type=float, nargs="+", default=[240.0, 120.0])
+    parser.add_argument("--timeout", type=float, default=None, help="simulated s (default: config)")
+    parser.add_argument("--baseline", default=None, help="git revision of the 'before' code")
     args = parser.parse_args()
-    torch.set_num_threads(1)
+    variants: list[tuple[str, Path]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.baseline:
+            variants.append(("baseline", _extract(args.baseline, Path(tmp))))
+        variants += [("old-settings", ROOT), ("default", ROOT)]
+        results: dict[str, list[dict]] = {v: [] for v, _ in variants}
+        for seed in range(args.seeds):
+            for variant, code in variants:
+                results[variant].append(_run(code, args, seed, variant))
+                r = results[variant][-1]
+                print(
+                    f"  seed {seed} {variant:12s} sim {r['time_s']:6.1f} s wall "
+                    f"{r['wall_time_s']:6.2f} s RTF {r['real_time_factor']:5.2f} "
+                    f"cpu {r['cpu_time_s']:6.2f} s RTF(cpu) {r['time_s'] / r['cpu_time_s']:5.2f} "
+                    f"{r['end_reason']}",
+                    flush=True,
+                )
+    print(f"task {args.task}, {args.seeds} seeds, medians; stage seconds (share of wall)")
+    print(
+        "variant        sim_s  wall_s    RTF   cpu_s RTF_cpu  physics     sensing     map"
+        "         plan"
+    )
+    for variant, rows in results.items():
 
-    from gpnav.config import GpnavConfig, merge
-    from gpnav.evaluation.trial import run_trial
-    from gpnav.simulation.environments import ENV_PRESETS, environment, task
-
-    t = task(args.task)
-    terrain = environment(t.env)
-    print(f"task {t.name} (env {t.env}), {args.seeds} seeds, timeout {args.timeout:g} s simulated")
-    header = "physics_hz  sim_s  wall_s   RTF  physics  sensing    map   plan  other  end reasons"
-    print(header)
-    for hz in args.physics_hz:
-        cfg = merge(
-            merge(GpnavConfig(), ENV_PRESETS[t.env]),
-            {"trial": {"physics_hz": hz, "timeout_s": args.timeout}},
-        )
-        rows = [
-            run_trial(terrain, t.start_xy, t.goal_xy, cfg, seed).row for seed in range(args.seeds)
-        ]
-
-        def med(key: str, rows=rows) -> float:
+        def med(key: str, rows: list[dict] = rows) -> float:
             return statistics.median(float(r[key]) for r in rows)
 
-        wall = med("wall_time_s")
-        shares = {
-            k: statistics.median(float(r[c]) / float(r["wall_time_s"]) for r in rows)
-            for k, c in (
-                ("physics", "physics_time_s"),
-                ("sensing", "sensing_time_s"),
-                ("map", "map_time_total_s"),
-                ("plan", "plan_time_total_s"),
-            )
-        }
-        other = 1.0 - sum(shares.values())
-        reasons = ",".join(r["end_reason"] for r in rows)
+        stages = ""
+        for _, key in STAGES:
+            share = statistics.median(float(r[key]) / float(r["wall_time_s"]) for r in rows)
+            stages += f" {med(key):5.2f} ({share * 100:3.0f}%)"
+        rtf_cpu = statistics.median(float(r["time_s"]) / float(r["cpu_time_s"]) for r in rows)
         print(
-            f"{hz:10.0f} {med('time_s'):6.1f} {wall:7.1f} {med('real_time_factor'):5.2f}"
-            + "".join(f" {shares[k] * 100:7.0f}%" for k in ("physics", "sensing", "map", "plan"))
-            + f" {other * 100:5.0f}%  {reasons}"
+            f"{variant:12s} {med('time_s'):7.1f} {med('wall_time_s'):7.2f} "
+            f"{med('real_time_factor'):6.2f} {med('cpu_time_s'):7.2f} {rtf_cpu:7.2f}"
+            f"{stages}  {','.join(r['end_reason'] for r in rows)}"
         )
 
 

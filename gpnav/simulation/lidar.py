@@ -70,6 +70,15 @@ class Lidar:
         origin = np.asarray(origin, dtype=np.float64)
         world_dirs = self.directions @ rotation.T
         zmin, zmax = self._local_height_range(terrain, origin)
+        xmin, xmax, ymin, ymax = terrain.bounds_xy
+        reach = self.config.max_range_m
+        # Rays can leave the terrain only where its border lies within range.
+        near_border = not (
+            xmin <= origin[0] - reach
+            and origin[0] + reach <= xmax
+            and ymin <= origin[1] - reach
+            and origin[1] + reach <= ymax
+        )
         t = self._ranges
         t_lo, t_hi = _ray_windows(world_dirs[:, 2], origin[2], zmin, zmax, t[0], t[-1])
         idx = np.flatnonzero(t_lo <= t_hi)
@@ -89,7 +98,9 @@ class Lidar:
             px = origin[0] + d[:, None, 0] * tt[None, :]
             py = origin[1] + d[:, None, 1] * tt[None, :]
             pz = origin[2] + d[:, None, 2] * tt[None, :]
-            below = (pz <= height(px, py)) & terrain.inside(px, py)
+            below = pz <= height(px, py)
+            if near_border:
+                below &= terrain.inside(px, py)
             k = c0 + np.argmax(below, axis=1)
             rows = np.flatnonzero(below.any(axis=1) & (k > 0))
             if rows.size == 0:
