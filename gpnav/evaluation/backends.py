@@ -277,15 +277,14 @@ class RayBackend(Backend):
                     submit(slot)
                     continue
                 except ray.exceptions.RayTaskError as exc:
-                    cause = exc.as_instanceof_cause()
-                    if isinstance(cause, GpnavError):
+                    cause = getattr(exc, "cause", None)
+                    if isinstance(cause, GpnavError):  # bad input: one line, as locally
                         raise cause from None
                     raise
                 finish(out)
                 submit(slot)
         except BaseException:
-            for ref in running:
-                ray.cancel(ref, force=True)
+            self.close()  # the actors stop with what they ran; finished trials are written
             raise
 
     def close(self) -> None:
@@ -312,7 +311,9 @@ def ray_init_options(num_cpus: int | None) -> dict[str, Any]:
     return options
 
 
-def make_backend(name: str = "local", workers: int | None = None, address: str | None = None):
+def make_backend(
+    name: str = "local", workers: int | None = None, address: str | None = None
+) -> Backend:
     """The named backend with ``workers`` workers (default: this machine's CPU count)."""
     workers = default_workers() if workers is None else workers
     if name == "local":
