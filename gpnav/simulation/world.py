@@ -9,6 +9,12 @@ the x index fastest; so the raster (rows along y, columns along x) is passed row
 
 The Husky (pybullet_data ``husky/husky.urdf``) is driven by VELOCITY_CONTROL on its four wheel
 joints from a (v, w) command of a differential drive.
+
+Where the time goes (measured on environment B, benchmarks/RESULTS.md): a physics step costs
+about 0.3 ms whatever the solver iterations, the heightfield's size or the chassis' contacts, so
+the step rate sets the physics time; 120 Hz drives the same as 240 Hz. Building the 500 x 410
+heightfield costs 1-2 s, so ``shared_world`` keeps one world a process and ``reset`` puts a new
+robot into it for each trial (the same trajectory as a fresh world, bit for bit: tested).
 """
 
 from __future__ import annotations

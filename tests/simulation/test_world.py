@@ -68,3 +68,25 @@ def test_drives_forward_and_turns():
         _, turn = w.velocity()
         assert turn > 0.6  # skid-steer turning in place works (with slip)
         assert w.upright()
+
+
+def test_a_shared_world_keeps_its_heightfield_and_repeats_a_fresh_one():
+    from gpnav.simulation.world import close_shared_world, shared_world
+
+    terrain = _tilted_hills()
+
+    def drive(world):
+        world.command(0.5, 0.4)
+        world.step_for(2.0)
+        return world.pose()
+
+    first = shared_world(terrain, (3.0, 2.0), 0.5, TrialConfig())
+    client, ground = first.client, first.ground
+    a = drive(first)
+    other = drive(shared_world(terrain, (0.0, 6.0), -1.0, TrialConfig()))  # the next trial
+    again = shared_world(terrain, (3.0, 2.0), 0.5, TrialConfig())
+    assert (again.client, again.ground) == (client, ground)  # no new heightfield
+    assert np.array_equal(drive(again), a) and not np.array_equal(other, a)
+    close_shared_world()
+    with HuskyWorld(terrain, (3.0, 2.0), 0.5, TrialConfig()) as fresh:
+        assert np.array_equal(drive(fresh), a)
