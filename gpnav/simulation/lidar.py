@@ -65,7 +65,9 @@ class Lidar:
 
         ``origin`` (3,) and ``rotation`` (3 x 3, sensor-to-fixed) give the sensor pose. Each ray
         is marched only over the ranges where it can meet the ground: between the heights of the
-        highest and the lowest terrain within ``max_range_m`` of the sensor.
+        highest and the lowest terrain within ``max_range_m`` of the sensor and, on a raster,
+        within the bounds of ``_sector_windows``. The bounds are conservative, so the first
+        marched sample below the ground, and the point, are those of a march over every range.
         """
         origin = np.asarray(origin, dtype=np.float64)
         world_dirs = self.directions @ rotation.T
@@ -81,6 +83,9 @@ class Lidar:
         )
         t = self._ranges
         t_lo, t_hi = _ray_windows(world_dirs[:, 2], origin[2], zmin, zmax, t[0], t[-1])
+        if terrain.height_fn is None:
+            p_lo, p_hi = _sector_windows(terrain, origin, world_dirs, reach)
+            t_lo, t_hi = np.maximum(t_lo, p_lo), np.minimum(t_hi, p_hi)
         idx = np.flatnonzero(t_lo <= t_hi)
         k_lo = np.maximum(np.searchsorted(t, t_lo[idx], side="right") - 1, 0)
         k_hi = np.minimum(np.searchsorted(t, t_hi[idx], side="left"), len(t) - 1)
@@ -136,6 +141,86 @@ class Lidar:
             return np.inf, -np.inf
         margin = 0.05 if terrain.height_fn is None else 0.1
         return float(window.min()) - margin, float(window.max()) + margin
+
+
+SECTOR_BINS = 180  # azimuth sectors of _sector_windows (2 deg each)
+RING_M = 0.5  # width of its rings of horizontal distance
+
+
+def _sector_windows(
+    terrain: Terrain, origin: np.ndarray, world_dirs: np.ndarray, reach_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per ray, a range interval (m) outside which it cannot first meet a raster terrain's
+    bilinear surface: the heights that can lie under each (azimuth sector, distance ring) are
+    bounded by the cells whose bilinear support (a cell diagonal around their centre) reaches
+    into it. The ray may meet the ground from the first ring where its lowest point is under the
+    ring's highest cell, and surely has by the end of the first ring where it is under the
+    lowest one."""
+    g = terrain.geometry
+    res = g.resolution_m
+    lo = g.world_to_cell(origin[:2] - reach_m - 2 * res)
+    hi = g.world_to_cell(origin[:2] + reach_m + 2 * res)
+    r0, c0 = np.maximum(lo, 0)
+    r1, c1 = np.minimum(hi + 1, g.shape)
+    n_rays = len(world_dirs)
+    rings = int(np.ceil(reach_m / RING_M)) + 1
+    if r1 <= r0 or c1 <= c0:
+        return np.full(n_rays, np.inf), np.full(n_rays, -np.inf)
+    z = terrain.heights[r0:r1, c0:c1].ravel()
+    cols, rows = np.meshgrid(np.arange(c0, c1), np.arange(r0, r1))
+    dx = (g.origin_xy[0] + cols.ravel() * res) - origin[0]
+    dy = (g.origin_xy[1] + rows.ravel() * res) - origin[1]
+    rho = np.hypot(dx, dy)
+    support = res * np.sqrt(2.0) * 1.01  # a point's bilinear height uses cells this close
+    # Distance rings each cell's support touches.
+    k0 = np.clip(np.floor((rho - support) / RING_M), 0, rings - 1).astype(np.int64)
+    k1 = np.clip(np.floor((rho + support) / RING_M), 0, rings - 1).astype(np.int64)
+    # Sectors: the cell's azimuth +- the angle its support subtends (all of them near the sensor).
+    width = 2 * np.pi / SECTOR_BINS
+    az = np.arctan2(dy, dx)
+    half = np.where(
+        rho > support, np.arcsin(np.minimum(support / np.maximum(rho, 1e-9), 1.0)), np.pi
+    )
+    b0 = np.floor((az - half + np.pi) / width).astype(np.int64)
+    b1 = np.floor((az + half + np.pi) / width).astype(np.int64)
+    span_b = np.minimum(b1 - b0 + 1, SECTOR_BINS)
+    span_k = k1 - k0 + 1
+    count = span_b * span_k
+    cell = np.repeat(np.arange(z.size), count)
+    offset = np.arange(cell.size) - np.repeat(np.cumsum(count) - count, count)
+    sector = (b0[cell] + offset // span_k[cell]) % SECTOR_BINS
+    ring = k0[cell] + offset % span_k[cell]
+    flat = sector * rings + ring
+    zmax = np.full(SECTOR_BINS * rings, -np.inf)
+    zmin = np.full(SECTOR_BINS * rings, np.inf)
+    np.maximum.at(zmax, flat, z[cell])
+    np.minimum.at(zmin, flat, z[cell])
+    zmax, zmin = zmax.reshape(SECTOR_BINS, rings), zmin.reshape(SECTOR_BINS, rings)
+    # Each ray's height at the ring borders (horizontal distance k * RING_M).
+    horizontal = np.hypot(world_dirs[:, 0], world_dirs[:, 1])
+    ray_sector = np.floor((np.arctan2(world_dirs[:, 1], world_dirs[:, 0]) + np.pi) / width)
+    ray_sector = np.clip(ray_sector.astype(np.int64), 0, SECTOR_BINS - 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_border = np.arange(rings + 1)[None, :] * RING_M / horizontal[:, None]  # (rays, rings+1)
+    t_border = np.where(np.isfinite(t_border), t_border, np.inf)
+    t_border[:, 0] = 0.0
+    dz = world_dirs[:, 2:3]
+    z_border = origin[2] + dz * np.where(np.isinf(t_border), 0.0, t_border)
+    # A vertical ray never reaches the next ring: its height there is +-inf (or its own).
+    far = np.where(dz == 0, origin[2], np.copysign(np.inf, dz))
+    z_border = np.where(np.isinf(t_border), far, z_border)
+    low = np.minimum(z_border[:, :-1], z_border[:, 1:])  # the ray's lowest point in each ring
+    ring_max, ring_min = zmax[ray_sector], zmin[ray_sector]
+    may = low <= ring_max
+    sure = low < ring_min
+    first_may = np.where(may.any(axis=1), np.argmax(may, axis=1), rings)
+    first_sure = np.where(sure.any(axis=1), np.argmax(sure, axis=1), rings)
+    rows_i = np.arange(n_rays)
+    t_lo = np.where(first_may < rings, t_border[rows_i, np.minimum(first_may, rings - 1)], np.inf)
+    t_hi = np.where(
+        first_sure < rings, t_border[rows_i, np.minimum(first_sure, rings - 1) + 1], np.inf
+    )
+    return t_lo, t_hi
 
 
 def _ray_windows(
