@@ -163,7 +163,9 @@ class TrialConfig:
     sensor_max_range_m: float = 6.0
     tip_angle_rad: float = 1.2  # |roll| or |pitch| beyond this (or upside down): tipped over
     physics_hz: float = 120.0  # was 240: same outcomes, half the steps (benchmarks/RESULTS.md)
-    implicit_cylinders: bool = True  # wheels as true cylinders (False: PyBullet's convex hulls)
+    # wheels as PyBullet's implicit cylinders (1.4x faster contacts) instead of the convex hulls it
+    # makes of the URDF's cylinders; off: they stall turning now and then (2 of 18 manoeuvres)
+    implicit_cylinders: bool = False
     settle_s: float = 1.0  # let the robot settle on the ground before the clock starts
     start_jitter_m: float = 0.1  # uniform jitter of the start position (seeded)
     start_jitter_yaw_rad: float = 0.1  # around the heading towards the goal

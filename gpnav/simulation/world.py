@@ -116,8 +116,8 @@ class HuskyWorld:
         p.setTimeStep(self.dt_s, physicsClientId=cid)
         z0 = float(self.terrain.height(np.array(start_xy[0]), np.array(start_xy[1])))
         orn = p.getQuaternionFromEuler([0.0, 0.0, start_yaw_rad])
-        # The URDF's wheels are cylinders; without this flag PyBullet replaces them by convex
-        # hulls of many vertices, a coarser and (measured) 1.4x slower contact against the ground.
+        # PyBullet replaces the URDF's wheel cylinders by convex hulls unless told otherwise;
+        # implicit cylinders are 1.4x faster but stalled 2 of 18 turning manoeuvres (measured).
         flags = p.URDF_USE_IMPLICIT_CYLINDER if self.cfg.implicit_cylinders else 0
         with _quiet_stdio():
             self.robot = p.loadURDF(
