@@ -11,6 +11,8 @@ torch thread and ``OMP_NUM_THREADS=1``):
   PyBullet's convex hulls) and a new PyBullet world for the trial, as every trial built before.
 - ``default``: this code as ``gpnav trial`` runs it: default settings, and the worker's world
   (heightfield) kept from an earlier trial, as every trial after a worker's first finds it.
+- ``implicit``: ``default`` with ``trial.implicit_cylinders`` (faster contacts, not the default:
+  they stall some turning manoeuvres); with ``--implicit``.
 
 Each process first runs a 2 s warm-up trial (imports, the terrain, and for ``default`` its
 heightfield), then the timed trial. Printed per variant: the median over seeds of simulated
@@ -45,6 +47,8 @@ terrain = environment(t.env)
 over = {"trial": {"timeout_s": timeout}} if timeout > 0 else {}
 if variant == "old-settings":
     over.setdefault("trial", {}).update({"physics_hz": 240.0, "implicit_cylinders": False})
+if variant == "implicit":
+    over.setdefault("trial", {}).update({"implicit_cylinders": True})
 cfg = merge(merge(GpnavConfig(), ENV_PRESETS[t.env]), over)
 warm = merge(cfg, {"trial": {"timeout_s": 2.0}})
 run_trial(terrain, t.start_xy, t.goal_xy, warm, 1000 + seed)
@@ -97,12 +101,15 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--timeout", type=float, default=None, help="simulated s (default: config)")
     parser.add_argument("--baseline", default=None, help="git revision of the 'before' code")
+    parser.add_argument("--implicit", action="store_true", help="also the 'implicit' variant")
     args = parser.parse_args()
     variants: list[tuple[str, Path]] = []
     with tempfile.TemporaryDirectory() as tmp:
         if args.baseline:
             variants.append(("baseline", _extract(args.baseline, Path(tmp))))
         variants += [("old-settings", ROOT), ("default", ROOT)]
+        if args.implicit:
+            variants.append(("implicit", ROOT))
         results: dict[str, list[dict]] = {v: [] for v, _ in variants}
         for seed in range(args.seeds):
             for variant, code in variants:
