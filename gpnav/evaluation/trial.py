@@ -29,7 +29,6 @@ noise, localisation noise, planner sampling) flows from ``seed`` through indepen
 from __future__ import annotations
 
 import bisect
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -182,10 +181,7 @@ class _ClosedLoop:
         self.method, self.record = method, record
         self.rng = _streams(seed)
         self.goal = np.asarray(goal_xy, float)
-        max_range = cfg.lidar.max_range_m
-        if self.tc.sensor_max_range_m > 0:
-            max_range = min(max_range, self.tc.sensor_max_range_m)
-        self.lidar = Lidar(dataclasses.replace(cfg.lidar, max_range_m=max_range))
+        self.lidar = Lidar(cfg.lidar)
         # The LiDAR sees the raster the physics drives on (bilinear), not the analytic height
         # function: the same surface, and 10-20x faster to intersect.
         self.surface = Terrain(terrain.heights, terrain.geometry, terrain.name)
@@ -220,10 +216,7 @@ class _ClosedLoop:
         yaw0 = math.atan2(self.goal[1] - start[1], self.goal[0] - start[0])
         yaw0 += float(jitter.uniform(-1, 1)) * tc.start_jitter_yaw_rad
         self.start_xy, self.yaw0 = (float(start[0]), float(start[1])), yaw0
-        goal = (float(self.goal[0]), float(self.goal[1]))
-        self.strategy = make_method(
-            self.method, self.cfg, MethodContext(self.terrain, self.start_xy, goal)
-        )
+        self.strategy = make_method(self.method, self.cfg, MethodContext(self.terrain))
         t_phys = time.perf_counter()
         self.world = shared_world(self.terrain, self.start_xy, yaw0, tc)
         self.stage["physics"] += time.perf_counter() - t_phys

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, parse_xy
+from gpnav_cli.common import cli_errors, console, finite, parse_xy
 
 if TYPE_CHECKING:
     from gpnav.evaluation.backends import Backend
@@ -23,7 +23,7 @@ def trial(
     task: Annotated[
         str | None, typer.Option("--task", help="Task T1..T4 (its start and goal).")
     ] = None,
-    n: Annotated[int, typer.Option("--n", min=1, help="Number of trials.")] = 10,
+    n: Annotated[int, typer.Option("--n", min=1, max=100_000, help="Number of trials.")] = 10,
     method: Annotated[
         str,
         typer.Option(
@@ -34,7 +34,7 @@ def trial(
     ] = "gp-rrt",
     workers: Annotated[
         int | None,
-        typer.Option("--workers", min=1, help="Worker processes (default: the CPU count)."),
+        typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),
     ] = None,
     backend: Annotated[
         str,
@@ -44,7 +44,9 @@ def trial(
         str | None,
         typer.Option("--address", help="Ray cluster address (default: a local Ray for the run)."),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Base seed; trial i uses seed + i.")] = 0,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, max=2**31, help="Base seed; trial i uses seed + i.")
+    ] = 0,
     out: Annotated[
         Path | None,
         typer.Option("--out", help="Output folder (default reports/trial-<env>-<task>/)."),
@@ -64,6 +66,8 @@ def trial(
         typer.Option(
             "--apron",
             min=0.0,
+            max=200.0,
+            callback=finite,
             help="Extend a --terrain by this many m on every side with its border heights.",
         ),
     ] = 0.0,
@@ -76,15 +80,14 @@ def trial(
 ) -> None:
     """Run N closed-loop trials; an interrupted run resumes with the trials it lacks."""
     from gpnav.errors import InputError
-    from gpnav.evaluation.methods import METHODS
+    from gpnav.evaluation.methods import check_method
     from gpnav.evaluation.scenario import resolve_scenario, run_folder
 
     methods = [m.strip() for m in method.split(",") if m.strip()]
     if not methods:
         raise InputError("--method: give at least one method name")
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:
-        raise InputError(f"--method: unknown method {unknown[0]!r} (known: {', '.join(METHODS)})")
+    for m in methods:
+        check_method(m, "--method")
     scenario = resolve_scenario(
         task=task,
         env=env,

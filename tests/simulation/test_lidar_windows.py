@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 
 from gpnav.config import LidarConfig
+from gpnav.grid import rotation_rpy
 from gpnav.simulation import lidar as L
 from gpnav.simulation.environments import environment
 from gpnav.simulation.terrain import Terrain
@@ -21,7 +22,7 @@ def test_sector_windows_give_the_points_of_a_full_march(monkeypatch):
     for x, y in ((-7.0, -7.0), (2.0, 9.0), (-19.0, 20.0), (15.0, 0.0)):  # ridges, a corner
         z = float(b.height(np.array(x), np.array(y))) + 0.6
         rpy = rng.normal(0.0, 0.15, 3)
-        poses.append((np.array([x, y, z]), L.rotation_rpy(*rpy)))
+        poses.append((np.array([x, y, z]), rotation_rpy(*rpy)))
     windowed = [lidar.cast(surface, o, r) for o, r in poses]
 
     def everywhere(terrain, origin, dirs, reach):
