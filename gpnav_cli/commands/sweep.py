@@ -22,11 +22,11 @@ def sweep(
     ] = None,
     backend: Annotated[
         str,
-        typer.Option("--backend", help="local (a process pool) or ray (needs gpnav[ray])."),
+        typer.Option("--backend", help="local (a process pool) or ray (needs the ray extra)."),
     ] = "local",
     workers: Annotated[
         int | None,
-        typer.Option("--workers", min=1, help="Worker processes (default: the CPU count)."),
+        typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),
     ] = None,
     address: Annotated[
         str | None,

@@ -38,7 +38,7 @@ def trial(
     ] = None,
     backend: Annotated[
         str,
-        typer.Option("--backend", help="local (a process pool) or ray (needs gpnav[ray])."),
+        typer.Option("--backend", help="local (a process pool) or ray (needs the ray extra)."),
     ] = "local",
     address: Annotated[
         str | None,
