@@ -2,15 +2,22 @@
 
 Rays are marched outward on a shared, slowly growing range grid and the first crossing below the
 surface is refined by bisection, all vectorised over rays. The robot's own body is not part of the
-terrain, so the sensor never sees it.
+terrain, so the sensor never sees it. A raster terrain (no analytic height function, as the trial
+casts against) is sampled by ``_Raster``'s flat-index bilinear lookup, the same surface as
+``Terrain.bilinear`` at a third of its cost.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from gpnav.config import LidarConfig
+from gpnav.grid import GridGeometry
 from gpnav.simulation.terrain import Terrain
+
+BISECTION_STEPS = 12  # range resolution: the marching step / 2**12 (about 0.01 mm)
 
 
 class Lidar:
@@ -44,13 +51,27 @@ class Lidar:
 
         ``origin`` (3,) and ``rotation`` (3 x 3, sensor-to-fixed) give the sensor pose. Each ray
         is marched only over the ranges where it can meet the ground: between the heights of the
-        highest and the lowest terrain within ``max_range_m`` of the sensor.
+        highest and the lowest terrain within ``max_range_m`` of the sensor and, on a raster,
+        within the bounds of ``_sector_windows``. The bounds are conservative, so the first
+        marched sample below the ground, and the point, are those of a march over every range.
         """
         origin = np.asarray(origin, dtype=np.float64)
         world_dirs = self.directions @ rotation.T
         zmin, zmax = self._local_height_range(terrain, origin)
+        xmin, xmax, ymin, ymax = terrain.bounds_xy
+        reach = self.config.max_range_m
+        # Rays can leave the terrain only where its border lies within range.
+        near_border = not (
+            xmin <= origin[0] - reach
+            and origin[0] + reach <= xmax
+            and ymin <= origin[1] - reach
+            and origin[1] + reach <= ymax
+        )
         t = self._ranges
         t_lo, t_hi = _ray_windows(world_dirs[:, 2], origin[2], zmin, zmax, t[0], t[-1])
+        if terrain.height_fn is None:
+            p_lo, p_hi = _sector_windows(terrain, origin, world_dirs, reach)
+            t_lo, t_hi = np.maximum(t_lo, p_lo), np.minimum(t_hi, p_hi)
         idx = np.flatnonzero(t_lo <= t_hi)
         k_lo = np.maximum(np.searchsorted(t, t_lo[idx], side="right") - 1, 0)
         k_hi = np.minimum(np.searchsorted(t, t_hi[idx], side="left"), len(t) - 1)
@@ -58,6 +79,7 @@ class Lidar:
         order = np.lexsort((k_lo, k_hi))
         idx, k_lo, k_hi = idx[order], k_lo[order], k_hi[order]
         hit_t = np.full(len(world_dirs), np.nan)
+        height = _height_function(terrain)
         for start in range(0, len(idx), chunk):
             sel = slice(start, start + chunk)
             rays = idx[sel]
@@ -67,17 +89,19 @@ class Lidar:
             px = origin[0] + d[:, None, 0] * tt[None, :]
             py = origin[1] + d[:, None, 1] * tt[None, :]
             pz = origin[2] + d[:, None, 2] * tt[None, :]
-            below = (pz <= terrain.height(px, py)) & terrain.inside(px, py)
+            below = pz <= height(px, py)
+            if near_border:
+                below &= terrain.inside(px, py)
             k = c0 + np.argmax(below, axis=1)
             rows = np.flatnonzero(below.any(axis=1) & (k > 0))
             if rows.size == 0:
                 continue
             lo, hi = t[k[rows] - 1].copy(), t[k[rows]].copy()
             dd = d[rows]
-            for _ in range(12):
+            for _ in range(BISECTION_STEPS):
                 mid = 0.5 * (lo + hi)
                 q = origin + dd * mid[:, None]
-                under = q[:, 2] <= terrain.height(q[:, 0], q[:, 1])
+                under = q[:, 2] <= height(q[:, 0], q[:, 1])
                 hi = np.where(under, mid, hi)
                 lo = np.where(under, lo, mid)
             hit_t[rays[rows]] = 0.5 * (lo + hi)
@@ -105,6 +129,86 @@ class Lidar:
         return float(window.min()) - margin, float(window.max()) + margin
 
 
+SECTOR_BINS = 180  # azimuth sectors of _sector_windows (2 deg each)
+RING_M = 0.5  # width of its rings of horizontal distance
+
+
+def _sector_windows(
+    terrain: Terrain, origin: np.ndarray, world_dirs: np.ndarray, reach_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per ray, a range interval (m) outside which it cannot first meet a raster terrain's
+    bilinear surface: the heights that can lie under each (azimuth sector, distance ring) are
+    bounded by the cells whose bilinear support (a cell diagonal around their centre) reaches
+    into it. The ray may meet the ground from the first ring where its lowest point is under the
+    ring's highest cell, and surely has by the end of the first ring where it is under the
+    lowest one."""
+    g = terrain.geometry
+    res = g.resolution_m
+    lo = g.world_to_cell(origin[:2] - reach_m - 2 * res)
+    hi = g.world_to_cell(origin[:2] + reach_m + 2 * res)
+    r0, c0 = np.maximum(lo, 0)
+    r1, c1 = np.minimum(hi + 1, g.shape)
+    n_rays = len(world_dirs)
+    rings = int(np.ceil(reach_m / RING_M)) + 1
+    if r1 <= r0 or c1 <= c0:
+        return np.full(n_rays, np.inf), np.full(n_rays, -np.inf)
+    z = terrain.heights[r0:r1, c0:c1].ravel()
+    cols, rows = np.meshgrid(np.arange(c0, c1), np.arange(r0, r1))
+    dx = (g.origin_xy[0] + cols.ravel() * res) - origin[0]
+    dy = (g.origin_xy[1] + rows.ravel() * res) - origin[1]
+    rho = np.hypot(dx, dy)
+    support = res * np.sqrt(2.0) * 1.01  # a point's bilinear height uses cells this close
+    # Distance rings each cell's support touches.
+    k0 = np.clip(np.floor((rho - support) / RING_M), 0, rings - 1).astype(np.int64)
+    k1 = np.clip(np.floor((rho + support) / RING_M), 0, rings - 1).astype(np.int64)
+    # Sectors: the cell's azimuth +- the angle its support subtends (all of them near the sensor).
+    width = 2 * np.pi / SECTOR_BINS
+    az = np.arctan2(dy, dx)
+    half = np.where(
+        rho > support, np.arcsin(np.minimum(support / np.maximum(rho, 1e-9), 1.0)), np.pi
+    )
+    b0 = np.floor((az - half + np.pi) / width).astype(np.int64)
+    b1 = np.floor((az + half + np.pi) / width).astype(np.int64)
+    span_b = np.minimum(b1 - b0 + 1, SECTOR_BINS)
+    span_k = k1 - k0 + 1
+    count = span_b * span_k
+    cell = np.repeat(np.arange(z.size), count)
+    offset = np.arange(cell.size) - np.repeat(np.cumsum(count) - count, count)
+    sector = (b0[cell] + offset // span_k[cell]) % SECTOR_BINS
+    ring = k0[cell] + offset % span_k[cell]
+    flat = sector * rings + ring
+    zmax = np.full(SECTOR_BINS * rings, -np.inf)
+    zmin = np.full(SECTOR_BINS * rings, np.inf)
+    np.maximum.at(zmax, flat, z[cell])
+    np.minimum.at(zmin, flat, z[cell])
+    zmax, zmin = zmax.reshape(SECTOR_BINS, rings), zmin.reshape(SECTOR_BINS, rings)
+    # Each ray's height at the ring borders (horizontal distance k * RING_M).
+    horizontal = np.hypot(world_dirs[:, 0], world_dirs[:, 1])
+    ray_sector = np.floor((np.arctan2(world_dirs[:, 1], world_dirs[:, 0]) + np.pi) / width)
+    ray_sector = np.clip(ray_sector.astype(np.int64), 0, SECTOR_BINS - 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_border = np.arange(rings + 1)[None, :] * RING_M / horizontal[:, None]  # (rays, rings+1)
+    t_border = np.where(np.isfinite(t_border), t_border, np.inf)
+    t_border[:, 0] = 0.0
+    dz = world_dirs[:, 2:3]
+    z_border = origin[2] + dz * np.where(np.isinf(t_border), 0.0, t_border)
+    # A vertical ray never reaches the next ring: its height there is +-inf (or its own).
+    far = np.where(dz == 0, origin[2], np.copysign(np.inf, dz))
+    z_border = np.where(np.isinf(t_border), far, z_border)
+    low = np.minimum(z_border[:, :-1], z_border[:, 1:])  # the ray's lowest point in each ring
+    ring_max, ring_min = zmax[ray_sector], zmin[ray_sector]
+    may = low <= ring_max
+    sure = low < ring_min
+    first_may = np.where(may.any(axis=1), np.argmax(may, axis=1), rings)
+    first_sure = np.where(sure.any(axis=1), np.argmax(sure, axis=1), rings)
+    rows_i = np.arange(n_rays)
+    t_lo = np.where(first_may < rings, t_border[rows_i, np.minimum(first_may, rings - 1)], np.inf)
+    t_hi = np.where(
+        first_sure < rings, t_border[rows_i, np.minimum(first_sure, rings - 1) + 1], np.inf
+    )
+    return t_lo, t_hi
+
+
 def _ray_windows(
     dz: np.ndarray, oz: float, zmin: float, zmax: float, t_min: float, t_max: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -116,3 +220,45 @@ def _ray_windows(
         t_hi = np.where((dz >= 0) & (oz > zmax), -np.inf, t_hi)
         t_lo = np.where(down & (oz > zmax), (oz - zmax) / -dz, t_min)
     return np.maximum(t_lo, t_min), np.minimum(t_hi, t_max)
+
+
+class _Raster:
+    """Bilinear heights of a raster terrain (clamped at its border, as ``Terrain.bilinear``) by
+    flat indexing into a copy padded with its edge values."""
+
+    def __init__(self, terrain: Terrain) -> None:
+        g = terrain.geometry
+        self.x0, self.y0 = g.origin_xy
+        self.inv = 1.0 / g.resolution_m
+        self.h, self.w = g.shape
+        self.flat = np.pad(terrain.heights, ((0, 1), (0, 1)), mode="edge").ravel()
+        self.stride = self.w + 1
+
+    def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        fc = np.clip((x - self.x0) * self.inv, 0, self.w - 1)
+        fr = np.clip((y - self.y0) * self.inv, 0, self.h - 1)
+        c0 = fc.astype(np.int64)
+        r0 = fr.astype(np.int64)
+        tc = fc - c0
+        tr = fr - r0
+        i = r0 * self.stride + c0
+        z = self.flat
+        top = z[i] + (z[i + 1] - z[i]) * tc
+        bottom = z[i + self.stride] + (z[i + self.stride + 1] - z[i + self.stride]) * tc
+        return top + (bottom - top) * tr
+
+
+def _height_function(terrain: Terrain) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The terrain's height function; for a raster, a ``_Raster`` of it, kept for the next scan
+    of the same heights."""
+    if terrain.height_fn is not None:
+        return terrain.height
+    key = (terrain.heights, terrain.geometry)
+    if _LAST_RASTER and _LAST_RASTER[0][0] is key[0] and _LAST_RASTER[0][1] == key[1]:
+        return _LAST_RASTER[0][2]
+    raster = _Raster(terrain)
+    _LAST_RASTER[:] = [(key[0], key[1], raster)]
+    return raster
+
+
+_LAST_RASTER: list[tuple[np.ndarray, GridGeometry, _Raster]] = []
