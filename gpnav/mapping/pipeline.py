@@ -135,8 +135,9 @@ def map_points(
         elevation = np.where(lower, bound_m, elevation)
     if known_drops is not None:
         drop |= known_drops & ~observed
-    if drop.any():  # a robot centred within half its diagonal of the edge has a wheel over it
-        radius = int(np.ceil(0.5 * np.hypot(robot.length_m, robot.width_m) / geometry.resolution_m))
+    if drop.any():  # a robot within half its diagonal (and a cell) of the edge has a wheel over
+        reach_m = 0.5 * np.hypot(robot.length_m, robot.width_m) + geometry.resolution_m
+        radius = int(np.ceil(reach_m / geometry.resolution_m))
         ry, rx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
         drop = ndimage.binary_dilation(drop, structure=rx * rx + ry * ry <= radius * radius)
     layers = traversability_layers(
