@@ -100,7 +100,7 @@ class PlannerConfig:
     iterations: int = 1000
     step_m: float = 0.5
     near_radius_m: float = 1.0
-    goal_bias: float = 0.05
+    goal_bias: float = 0.05  # share of RRT* samples drawn at the goal (or its sample on the map)
     goal_tolerance_m: float = 0.5
     # Cells with tau above this block a footprint. The authors' 0.3 (env B) and 0.4 (env A) were
     # thresholds on per-map min-max normalised traversability; on gpnav's absolute scale a plain
@@ -109,6 +109,14 @@ class PlannerConfig:
     tau_crit: float = 0.6
     coll_max: int = 3
     traversability_cost: float = 0.0  # weight of the mean tau along an edge, added to 3D length
+    # Frontier nodes (sub-goal candidates). "circle": the paper takes the local map as a circle of
+    # radius half its width round the robot (Sec. III-D); after the authors' planner, a node within
+    # frontier_band_m inside that circle and ahead of the robot (x > frontier_min_x_m in its frame)
+    # is a frontier node, and a node beyond the circle is rejected. "square": the paper's literal
+    # rule, the node's footprint leaves the (square) map, in every direction.
+    frontier_rule: str = "circle"
+    frontier_band_m: float = 0.5
+    frontier_min_x_m: float = -0.25
     alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)
     alpha_edge: float = 0.2  # sub-goal weight of the distance to the map circle (E)
     # Not in the paper: weight of a penalty on sub-goals near where the robot has been (0 = off).

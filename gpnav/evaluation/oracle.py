@@ -7,8 +7,9 @@ when, over the window centred on it,
 
 - the largest true slope ``atan(|grad z|)`` (the terrain's own gradient, analytic where it has a
   height function) is at most ``robot.slope_crit_rad``, and
-- the step height ``max |z_i - z_centre|`` (the paper's step height, taken both up and down) is at
-  most ``robot.step_crit_m``,
+- the magnitude of the step height (``gpnav.traversability.features.step_height``, the map's own
+  definition: the height in the window relative to the robot standing on the local plane, up or
+  down) is at most ``robot.step_crit_m``,
 
 and the whole window lies on the terrain. The path is an 8-connected Dijkstra search over safe
 cells (edge cost: the 3D length of the step), then shortened by line-of-sight shortcutting: from
@@ -31,6 +32,7 @@ from gpnav.errors import InputError
 from gpnav.grid import GridGeometry
 from gpnav.planning.paths import shortcut as shortcut_polyline
 from gpnav.simulation.terrain import Terrain
+from gpnav.traversability.features import step_height
 
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))  # half of the 8-neighbourhood; edges are symmetric
 
@@ -41,7 +43,7 @@ class SafetyMap:
 
     safe: np.ndarray  # H x W bool
     slope_rad: np.ndarray  # largest true slope over the footprint
-    step_m: np.ndarray  # largest |z - z_centre| over the footprint
+    step_m: np.ndarray  # signed step height over the footprint (the map's M_zeta)
     heights: np.ndarray  # true heights at the cell centres, m
     geometry: GridGeometry
 
@@ -87,11 +89,8 @@ def safety_map(terrain: Terrain, robot: RobotProfile, resolution_m: float = 0.2)
     slope = terrain.slope_rad(xs, ys)
     n = footprint_cells(robot, resolution_m)
     max_slope = ndimage.maximum_filter(slope, size=n, mode="nearest")
-    step = np.maximum(
-        ndimage.maximum_filter(z, size=n, mode="nearest") - z,
-        z - ndimage.minimum_filter(z, size=n, mode="nearest"),
-    )
-    safe = (max_slope <= robot.slope_crit_rad) & (step <= robot.step_crit_m)
+    step = step_height(z, n)
+    safe = (max_slope <= robot.slope_crit_rad) & (np.abs(step) <= robot.step_crit_m)
     border = n // 2
     if border:
         safe[:border] = safe[-border:] = False

@@ -1,18 +1,37 @@
 """RRT* over the local traversability map with footprint checks (paper, Methodology C and D).
 
 Samples are uniform in the map's extent; with probability ``goal_bias`` the sample is the goal
-(or, for a goal outside the map, the point where the ray from the map centre to the goal leaves the
-map). A node is lifted to 3D with the elevation map, z_n = M_h[x_n, y_n]. The new node is steered
-at most ``step_m`` from its nearest extendable node n_l, and the segment n_l -> n_new is resampled
-at no more than the map resolution; each sample is the centre of a footprint window m_delta
+(or, for a goal outside the map, a point towards it on the map's frontier; see below). A node is
+lifted to 3D with the elevation map, z_n = M_h[x_n, y_n]. The new node is steered at most
+``step_m`` from its nearest extendable node n_l, and the segment n_l -> n_new is resampled at no
+more than the map resolution; each sample is the centre of a footprint window m_delta
 (``robot.planner_footprint_cells``), where n_coll counts the cells with tau > tau_crit:
 
-* all samples n_coll = 0: traversable. If the window at n_new leaves the map, n_new is a frontier
-  node (V_F): it joins the tree as a leaf that is never extended.
+* all samples n_coll = 0: traversable. If n_new is a frontier node (V_F, see below) it joins the
+  tree as a leaf that is never extended.
 * some sample n_coll > coll_max: an edge node (V_E), kept for output, not added to the tree (that
   branch stops). It is placed at the first sample whose n_coll exceeds coll_max, i.e. where the
   footprint enters the non-traversable area, which is the obstacle boundary.
 * otherwise (0 < n_coll <= coll_max somewhere): rejected, not an edge node.
+
+Frontier nodes (``planner.frontier_rule``). The paper adds n_new to V_F when "m_delta centred on
+n_new lies outside the local map" and, for sub-goal selection, "considers the local map as a circle
+around the robot with a radius r equal to half the map width" (Sec. III-C, III-D). The authors'
+planner works on that circle: a new node beyond it is dropped before any check, and a frontier node
+is one near the circle and ahead of the robot. gpnav's default ``circle`` rule follows it: with d
+the node's distance from the robot (``start_xy``) and x its coordinate along the map's x axis (the
+robot's heading in a gpnav map, whose yaw stays in the sensor frame) relative to the robot,
+
+* d > r: rejected (never sampled into the tree, not an edge node);
+* r - ``frontier_band_m`` <= d <= r and x > ``frontier_min_x_m`` (-0.25 m): a frontier node;
+* otherwise an ordinary node.
+
+So a sub-goal never lies behind the robot, where at a ridge the distance-to-goal term would be
+nearly as good as ahead and the robot would shuttle between the two. The goal counts as inside the
+map when d <= r; a goal outside is sampled (``goal_bias``, 5 % of the samples, after the authors'
+code) on the ray from the robot to it, in the middle of the band. ``square`` is the paper's literal
+rule: n_new is a frontier node when its footprint window leaves the square map, in any direction,
+and the goal is sampled where the ray from the map centre leaves the map.
 
 Samples at most one cell apart can still cut the corner of a third cell when both the row and the
 column change between them; the two cells of such a corner are checked too (conservative by at
@@ -34,7 +53,8 @@ cheapest such node. Otherwise the sub-goal is
     g* = argmin_{n_i in V_F} alpha1 D(n_i) + alpha2 E(n_i),
     D = norm(||G - n_i||),  E = norm(|r - ||n_i - c|||),
 
-with r half the map width, c the map centre (the robot in a gpnav map) and norm the min-max
+with r half the map width, c the robot (``circle``) or the map centre (``square``; the robot in a
+gpnav map) and norm the min-max
 normalisation over V_F (v - min) / (max - min), 0 when all values are equal. With neither a path
 nor a frontier node the status is "no traversable path". With ``shortcut`` the path is shortened
 greedily (from each waypoint, the farthest later one reachable by a feasible straight segment) and
@@ -50,7 +70,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gpnav.config import PlannerConfig, RobotProfile
-from gpnav.errors import InputError
+from gpnav.errors import ConfigError, InputError
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.footprint import FootprintGrid
 from gpnav.planning.paths import densify, shortcut
@@ -208,6 +228,68 @@ class _Tree:
         return np.stack([self.x[chain], self.y[chain]], axis=1)
 
 
+FRONTIER_RULES = ("circle", "square")
+
+
+class _FrontierRule:
+    """Where the local map ends for the planner: frontier nodes, rejected nodes, the goal's sample.
+
+    See the module docstring; ``circle`` after the paper's circle and the authors' planner,
+    ``square`` the paper's literal footprint-leaves-the-map rule.
+    """
+
+    def __init__(self, planner: PlannerConfig, grid: FootprintGrid, robot_xy: np.ndarray) -> None:
+        if planner.frontier_rule not in FRONTIER_RULES:
+            raise ConfigError(
+                f"planner.frontier_rule: unknown {planner.frontier_rule!r} "
+                f"(known: {', '.join(FRONTIER_RULES)})"
+            )
+        g = grid.geometry
+        self.circle = planner.frontier_rule == "circle"
+        self.robot_x, self.robot_y = float(robot_xy[0]), float(robot_xy[1])
+        self.radius_m = g.width * g.resolution_m / 2
+        self.band_m = float(planner.frontier_band_m)
+        inner = max(self.radius_m - self.band_m, 0.0)
+        self.outer2, self.inner2 = self.radius_m**2, inner**2
+        self.min_x_m = float(planner.frontier_min_x_m)
+        self.border = grid.border.tolist()
+        xmin, xmax, ymin, ymax = g.extent_m
+        self.map_centre = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2])
+
+    @property
+    def centre(self) -> np.ndarray:
+        """The centre c of the sub-goal term E."""
+        return np.array([self.robot_x, self.robot_y]) if self.circle else self.map_centre
+
+    def beyond(self, x: float, y: float) -> bool:
+        """A new node the planner drops: outside the circle (never, under the square rule)."""
+        if not self.circle:
+            return False
+        dx, dy = x - self.robot_x, y - self.robot_y
+        return dx * dx + dy * dy > self.outer2
+
+    def is_frontier(self, x: float, y: float, cell: int) -> bool:
+        """Whether a traversable new node at (x, y), in flat cell ``cell``, is a frontier node."""
+        if not self.circle:
+            return self.border[cell]
+        dx, dy = x - self.robot_x, y - self.robot_y
+        return dx * dx + dy * dy >= self.inner2 and dx > self.min_x_m
+
+    def goal_inside(self, geometry, goal: np.ndarray) -> bool:
+        """Whether the goal lies in the local map (the circle, or the square)."""
+        if not self.circle:
+            return bool(geometry.contains(goal))
+        return math.hypot(goal[0] - self.robot_x, goal[1] - self.robot_y) <= self.radius_m
+
+    def goal_sample(self, geometry, goal: np.ndarray, goal_in_map: bool) -> np.ndarray:
+        """The goal, or a point towards it on the map's frontier."""
+        if goal_in_map or not self.circle:
+            return _goal_sample(geometry, goal, goal_in_map)
+        robot = np.array([self.robot_x, self.robot_y])
+        d = goal - robot
+        return robot + d * (self.radius_m - self.band_m / 2) / max(float(np.hypot(*d)), 1e-12)
+
+
 def _goal_sample(geometry, goal: np.ndarray, goal_in_map: bool) -> np.ndarray:
     """The goal, or where the ray from the map centre to the goal leaves the map."""
     if goal_in_map:
@@ -226,6 +308,7 @@ def _grow(
     goal_sample: np.ndarray,
     planner: PlannerConfig,
     rng: np.random.Generator,
+    rule: _FrontierRule,
 ) -> tuple[list[tuple[float, float, float]], list[int]]:
     """Run the RRT* iterations; returns the edge nodes and their parents.
 
@@ -250,7 +333,6 @@ def _grow(
     stride = grid.stride
     counts = grid.counts
     counts_list = counts.tolist()
-    border_list = grid.border.tolist()
     elevation_list = grid.elevation.tolist()
     edges: list[tuple[float, float, float]] = []
     edge_parents: list[int] = []
@@ -267,6 +349,8 @@ def _grow(
         qx, qy = float(x[i_near]), float(y[i_near])
         f = step / dn if dn > step else 1.0
         nx, ny = qx + (sx - qx) * f, qy + (sy - qy) * f
+        if rule.beyond(nx, ny):
+            continue
         nu, nv = tree.cell_units(nx, ny)
         # the segment nearest -> new, sample by sample (with the corner cells between samples)
         u0, v0 = float(u[i_near]), float(v[i_near])
@@ -290,7 +374,7 @@ def _grow(
             continue
         if worst > 0:
             continue
-        is_frontier = border_list[k]
+        is_frontier = rule.is_frontier(nx, ny, k)
         # choose-parent and rewire over the neighbourhood, all segments at once
         rad = min(radius_max, gamma * math.sqrt(math.log(n + 1) / (n + 1)))
         ax = x[:n] - nx
@@ -434,7 +518,8 @@ def plan_path(
         free_xy=tuple(start) if planner.clear_start_footprint else None,
     )
     rng = np.random.default_rng(seed)
-    goal_in_map = bool(g.contains(goal))
+    rule = _FrontierRule(planner, grid, start)
+    goal_in_map = bool(g.contains(goal)) and rule.goal_inside(g, goal)
     start_in_map = bool(g.contains(start))
     start_z = (
         float(grid.elevation[grid.flat_index(start[:1], start[1:])][0]) if start_in_map else 0.0
@@ -443,7 +528,9 @@ def plan_path(
     edges: list[tuple[float, float, float]] = []
     edge_parents: list[int] = []
     if start_in_map and grid.counts[grid.flat_index(start[:1], start[1:])][0] == 0:
-        edges, edge_parents = _grow(grid, tree, _goal_sample(g, goal, goal_in_map), planner, rng)
+        edges, edge_parents = _grow(
+            grid, tree, rule.goal_sample(g, goal, goal_in_map), planner, rng, rule
+        )
     n = tree.n
     nodes = np.stack([tree.x[:n], tree.y[:n], tree.z[:n]], axis=1)
     frontier_idx = np.flatnonzero(tree.frontier[:n])
@@ -460,13 +547,12 @@ def plan_path(
         if np.hypot(*(path[-1] - goal)) > 1e-9 or len(path) == 1:
             path = np.vstack([path, goal])
     elif frontier_idx.size:
-        xmin, xmax, ymin, ymax = g.extent_m
         best = frontier_idx[
             select_subgoal(
                 nodes[frontier_idx, :2],
                 goal,
-                np.array([(xmin + xmax) / 2, (ymin + ymax) / 2]),
-                g.width * g.resolution_m / 2,
+                rule.centre,
+                rule.radius_m,
                 planner.alpha_distance,
                 planner.alpha_edge,
                 visited_xy,

@@ -58,13 +58,31 @@ def flatness(elevation_m: np.ndarray, resolution_m: float, window_cells: int) ->
 
 
 def step_height(elevation_m: np.ndarray, window_cells: int) -> np.ndarray:
-    """M_zeta: largest height difference (m) inside each window, max - min filter."""
+    """M_zeta: the height (m) in each window relative to the robot's height, signed.
+
+    The paper (after its reference 5354535) takes "the max height within a window relative to
+    the current robot height". The robot standing on cell c stands on the local plane through
+    z_c with the terrain's gradient at c (central differences, one-sided at the border), so the
+    height of window cell i relative to it is z_i - (z_c + grad z_c . (p_i - p_c)). M_zeta is the
+    largest of these in magnitude, with its sign: > 0 a step up, < 0 a drop. A plane through the
+    robot (level or tilted) has M_zeta = 0 and a 0.3 m step in the window gives 0.3 m, where
+    max - min would count a plain slope as a step. Window cells outside the map are left out.
+    Shared by the map and the oracle (gpnav.evaluation.oracle); traversability uses |M_zeta|.
+    """
     _check_window(window_cells)
     z = np.asarray(elevation_m, dtype=np.float64)
-    # 'nearest' repeats border cells, which leaves a max or min over the truncated window unchanged
-    high = ndimage.maximum_filter(z, size=window_cells, mode="nearest")
-    low = ndimage.minimum_filter(z, size=window_cells, mode="nearest")
-    return high - low
+    h, w = z.shape
+    grad_row = np.gradient(z, axis=0) if h > 1 else np.zeros_like(z)  # per cell
+    grad_col = np.gradient(z, axis=1) if w > 1 else np.zeros_like(z)
+    lo = window_cells // 2
+    padded = np.pad(z, lo, mode="constant", constant_values=np.nan)
+    best = np.zeros_like(z)
+    for dr in range(-lo, lo + 1):  # the k x k offsets of the window, each over the whole grid
+        for dc in range(-lo, lo + 1):
+            shifted = padded[lo + dr : lo + dr + h, lo + dc : lo + dc + w]
+            rel = shifted - (z + grad_row * dr + grad_col * dc)
+            best = np.where(np.abs(rel) > np.abs(best), rel, best)  # NaN (outside) never wins
+    return best
 
 
 def traversability(
@@ -76,13 +94,13 @@ def traversability(
 ) -> np.ndarray:
     """M_tau in [0, 1] (1 = untraversable), absolute critical values, then the uncertainty mask.
 
-    tau = clip(w_s slope / s_crit + w_f flatness / f_crit + w_z step / zeta_crit, 0, 1), and
-    tau = 1 where sigma > sigma_crit.
+    tau = clip(w_s slope / s_crit + w_f flatness / f_crit + w_z |step| / zeta_crit, 0, 1), and
+    tau = 1 where sigma > sigma_crit (a drop counts like a step up).
     """
     tau = (
         robot.weight_slope * np.asarray(slope_rad) / robot.slope_crit_rad
         + robot.weight_flatness * np.asarray(flatness_rad) / robot.flatness_crit_rad
-        + robot.weight_step * np.asarray(step_height_m) / robot.step_crit_m
+        + robot.weight_step * np.abs(np.asarray(step_height_m)) / robot.step_crit_m
     )
     tau = np.clip(tau, 0.0, 1.0)
     return np.where(np.asarray(sigma_m) > robot.sigma_crit_m, 1.0, tau)

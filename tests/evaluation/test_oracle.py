@@ -72,18 +72,27 @@ def test_length_is_along_the_surface() -> None:
 
 def test_slope_and_step_tests() -> None:
     robot = RobotProfile(slope_crit_rad=0.6, step_crit_m=0.3)
-    # Slope 0.5 rad along x: step over the 1 m footprint 0.5 * tan(0.5) = 0.27 m: safe.
-    along_x = safety_map(plane(np.tan(0.5), 0.0), robot)
-    inner = (slice(3, -3), slice(3, -3))
-    assert along_x.safe[inner].all()
-    # The same slope along the diagonal climbs 0.5 * tan(0.5) * sqrt(2) = 0.39 m to a corner.
+    # A plane below the critical slope, in any direction, is safe: the robot stands on it, so its
+    # step height (the map's M_zeta) is 0 where max - min would climb 0.39 m to a corner.
     g = np.tan(0.5) / np.sqrt(2)
-    diagonal = safety_map(plane(g, g), robot)
-    assert not diagonal.safe.any()
-    assert diagonal.step_m[inner] == pytest.approx(0.4 * 2 * g, rel=1e-6)  # 2 cells of 0.2 m
+    inner = (slice(3, -3), slice(3, -3))
+    for terrain in (plane(np.tan(0.5), 0.0), plane(g, g)):
+        safety = safety_map(terrain, robot)
+        assert safety.safe[inner].all()
+        np.testing.assert_allclose(safety.step_m, 0.0, atol=1e-9)
     # Steeper than the critical slope: unsafe whatever the step.
     steep = safety_map(plane(np.tan(0.65), 0.0), RobotProfile(slope_crit_rad=0.6, step_crit_m=9))
     assert not steep.safe.any()
+
+
+@pytest.mark.parametrize("height_m, safe", [(0.25, True), (0.35, False), (-0.35, False)])
+def test_a_step_or_a_drop_beyond_the_critical_height_is_unsafe(height_m: float, safe: bool) -> None:
+    step = Terrain.from_function(lambda x, y: np.where(x >= 0.1, height_m, 0.0), GEOMETRY, "step")
+    robot = RobotProfile(slope_crit_rad=9.0, step_crit_m=0.3)  # the step alone decides
+    safety = safety_map(step, robot)
+    near = np.abs(safety.geometry.cell_centres()[0][10]) < 0.45  # windows holding the edge
+    assert np.abs(safety.step_m[10][near]).max() == pytest.approx(abs(height_m))
+    assert safety.safe[10][3:-3].all() == safe
 
 
 def test_no_safe_path_and_bad_input() -> None:

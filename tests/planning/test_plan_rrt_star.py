@@ -72,7 +72,9 @@ def test_goal_hangs_from_the_cheapest_node_within_tolerance(robot) -> None:
     assert result.cost == pytest.approx(best, rel=1e-9)
 
 
-def test_goal_outside_the_map_gives_the_papers_subgoal(planner, robot) -> None:
+@pytest.mark.parametrize("rule", ["circle", "square"])
+def test_goal_outside_the_map_gives_the_papers_subgoal(rule: str, robot) -> None:
+    planner = PlannerConfig(frontier_rule=rule)
     tau = np.zeros((50, 50))
     tau[20:30, 35:40] = 1.0  # something to walk around
     m = make_map(tau)
@@ -90,7 +92,12 @@ def test_goal_outside_the_map_gives_the_papers_subgoal(planner, robot) -> None:
     expected = f[np.argmin(0.8 * d_n + 0.2 * e_n)]
     np.testing.assert_allclose(result.subgoal[:2], expected)
     np.testing.assert_allclose(result.waypoints[-1, :2], expected)
-    # every frontier node's footprint crosses the map border; no other tree node's does
+    if rule == "circle":  # within the band of the circle, ahead of the robot; nothing beyond it
+        assert np.all((np.hypot(*f.T) >= r - planner.frontier_band_m) & (np.hypot(*f.T) <= r))
+        assert np.all(f[:, 0] > planner.frontier_min_x_m)
+        assert np.hypot(*result.nodes[:, :2].T).max() <= r
+        return
+    # square: every frontier node's footprint crosses the map border; no other tree node's does
     rc = m.geometry.world_to_cell(f)
     assert ((rc.min(axis=1) < 1) | (rc.max(axis=1) > 48)).all()
     others = m.geometry.world_to_cell(result.nodes[:, :2])
@@ -193,3 +200,27 @@ def test_bad_goal_is_an_input_error(planner, robot) -> None:
         plan_path(make_map(np.zeros((10, 10))), (math.nan, 0.0), planner, robot)
     with pytest.raises(InputError):
         plan_path(make_map(np.zeros((10, 10))), (1.0, 2.0, 3.0), planner, RobotProfile())
+
+
+@pytest.mark.parametrize("goal", [(-14.0, 0.0), (-9.0, 7.0), (-3.0, -12.0)])
+def test_a_subgoal_never_lies_behind_the_robot(goal, planner, robot) -> None:
+    """Default (circle) rule: with the goal behind, the sub-goal is still ahead of the robot (its
+    x > -0.25 m), on the band of the circle, as near the goal as that allows."""
+    m = make_map(np.zeros((50, 50)))
+    result = plan_path(m, goal, planner, robot, seed=4)
+    assert result.status == STATUS_SUBGOAL
+    f = result.frontier_nodes[:, :2]
+    assert len(f) > 5 and np.all(f[:, 0] > planner.frontier_min_x_m)
+    assert result.subgoal[0] > planner.frontier_min_x_m
+    d = np.hypot(*result.subgoal[:2])
+    assert 5.0 - planner.frontier_band_m <= d <= 5.0
+    # the square rule takes frontier nodes all round the map: there the sub-goal lies behind
+    square = plan_path(m, goal, dataclasses.replace(planner, frontier_rule="square"), robot, seed=4)
+    assert square.subgoal[0] < -1.0
+
+
+def test_an_unknown_frontier_rule_is_a_config_error(robot) -> None:
+    from gpnav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="frontier_rule"):
+        plan_path(make_map(np.zeros((10, 10))), (1.0, 0.0), PlannerConfig(frontier_rule="x"), robot)

@@ -42,9 +42,34 @@ def test_flatness_of_level_ground_with_a_bump_is_zero_away_from_it() -> None:
 def test_step_height_of_a_30cm_edge_is_found_within_the_window() -> None:
     z = np.where(np.arange(GEOMETRY.width)[None, :] >= 30, 0.3, 0.0) * np.ones(GEOMETRY.shape)
     s = step_height(z, 5)
-    cols = np.flatnonzero(np.isclose(s[10], 0.3))
+    cols = np.flatnonzero(np.isclose(np.abs(s[10]), 0.3))
     np.testing.assert_array_equal(cols, [28, 29, 30, 31])  # the two columns either side of it
+    # signed: from the low side it is a step up, from the high side a drop
+    np.testing.assert_allclose(s[10, 28:32], [0.3, 0.3, -0.3, -0.3])
     assert np.all(s[:, :28] == 0.0) and np.all(s[:, 32:] == 0.0)
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 37.0, 135.0])
+def test_step_height_of_a_plane_through_the_robot_is_zero(heading_deg: float) -> None:
+    """The robot stands on the local plane: a tilted plane has no step (max - min would give
+    0.4 m for this 1 m window at 20 deg), and a 0.3 m step on it is still 0.3 m."""
+    xs, ys = GEOMETRY.cell_centres()
+    h = np.radians(heading_deg)
+    z = np.tan(np.radians(20.0)) * (np.cos(h) * xs + np.sin(h) * ys) - 0.7
+    np.testing.assert_allclose(step_height(z, 5), 0.0, atol=1e-12)  # borders included
+    z[:, 30:] += 0.3
+    s = step_height(z, 5)
+    np.testing.assert_allclose(s[10, 28], 0.3, atol=1e-12)  # its centre gradient is the plane's
+    assert np.abs(s).max() == pytest.approx(0.3, abs=0.3 * np.tan(np.radians(20.0)))
+    assert np.allclose(s[:, :27], 0.0, atol=1e-12) and np.allclose(s[:, 33:], 0.0, atol=1e-12)
+
+
+def test_traversability_counts_a_drop_like_a_step() -> None:
+    robot = RobotProfile()
+    zero = np.zeros((1, 2))
+    step = np.array([[0.2, -0.2]])
+    tau = traversability(zero, zero, step, zero, robot)
+    assert tau[0, 0] == tau[0, 1] == pytest.approx(robot.weight_step * 0.2 / robot.step_crit_m)
 
 
 def test_even_or_empty_windows_are_rejected() -> None:
