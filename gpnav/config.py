@@ -197,7 +197,7 @@ class BaselineConfig:
     statistic: str = "mean"  # mean | max of the points in a cell (grid-rrt and putn-like)
     memory_scans: int = 20  # grid-rrt fuses its last scans through the pose estimate; 1: one scan
     fill_cells: int = 3  # grid-rrt: unknown cells this close (cells) to a known one take its height
-    init_radius_m: float = 3.0  # grid-rrt, first scan: the blind zone is the ground under the robot
+    init_radius_m: float = 3.0  # grid-rrt, putn-like, first scan: blind zone = ground under robot
     global_resolution_m: float = 0.2  # putn-like: cell of the global map over the terrain extent
     plane_window_cells: int = 5  # putn-like: plane-fitting window (odd)
     min_plane_cells: int = 6  # putn-like: fewer observed cells in the window: the cell is unknown
@@ -206,7 +206,6 @@ class BaselineConfig:
     weight_inclination: float = 0.4  # putn-like weights of plane inclination (vs slope_crit_rad),
     weight_roughness: float = 0.4  # roughness and sparsity in its traversability
     weight_sparsity: float = 0.2
-    unknown_cost: float = 1.0  # putn-like: a move into unknown cells costs (1 + this) x its length
     horizon_m: float = 4.0  # putn-like follows this much of its global path, then replans
 
 

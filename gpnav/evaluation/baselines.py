@@ -5,9 +5,14 @@ Each is driven by the same trial loop, robot, controller, seeds and metrics as `
 - ``grid-rrt``: the paper's traversability and RRT* (``plan_path``) on a plain binned elevation
   grid (gpnav.mapping.binned) instead of the GP: what the GP buys, measured.
 - ``putn-like``: a re-implementation of the idea of PUTN (Jian et al. 2022), not PUTN itself: a
-  global map of every scan of the trial, plane-fitting traversability and a path to the final
-  goal over it, replanned as the map grows (gpnav.mapping.global_map). It follows the first
-  ``horizon_m`` of each path and returns it as a sub-goal, so the trial replans near its end.
+  global map of what the trial's scans observed, plane-fitting traversability (inclination,
+  roughness, sparsity) with gp-rrt's limits (the robot's critical slope, the planner's tau_crit
+  and footprint), and a path over the observed cells only (unknown is not traversable) to the
+  final goal, or towards it to the edge of the observed map, replanned as the map grows
+  (gpnav.mapping.global_map). At the first scan, like grid-rrt, the ground under the robot and
+  its blind zone (``baselines.init_radius_m``) is the ground plane the robot stands on, used only
+  where no point fell. It follows the first ``horizon_m`` of each path and returns it as a
+  sub-goal, so the trial replans near its end.
 - ``oracle``: the shortest safe path on the ground-truth terrain (gpnav.evaluation.oracle), the
   bound the others are measured against. It ignores the scans.
 
@@ -119,6 +124,7 @@ class PutnLikeMethod:
         self.cfg = cfg
         self.context = context if context is not None else MethodContext()
         self.global_map = None  # GlobalElevationMap, made at the first scan
+        self.prior: np.ndarray | None = None  # H x W: the first scan's ground plane, NaN elsewhere
 
     def _local_map(self, scan: Scan, layers: dict[str, np.ndarray], pose: np.ndarray) -> LocalMap:
         """The global layers sampled on the local grid around the sensor (z relative to it)."""
@@ -146,6 +152,28 @@ class PutnLikeMethod:
             pose=pose,
             hyperparameters={"method": "putn-like (re-implementation of the PUTN idea)"},
         )
+
+    def _initial_ground(
+        self, scan: Scan, points: np.ndarray, pose: np.ndarray, to_world: np.ndarray
+    ) -> np.ndarray:
+        """The first scan's ground plane under the robot within ``init_radius_m`` (and its
+        footprint) on the global grid, fixed frame; NaN elsewhere."""
+        from gpnav.mapping.binned import bin_elevation, ground_height_m, ground_plane_points
+
+        g = self.global_map.geometry
+        robot = self.cfg.robot
+        step = g.resolution_m / 2
+        reach = max(float(self.cfg.baselines.init_radius_m), robot.length_m / 2, robot.width_m / 2)
+        axis = np.arange(-reach, reach + 1e-9, step)
+        xy = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+        footprint = (np.abs(xy[:, 0]) <= robot.length_m / 2) & (
+            np.abs(xy[:, 1]) <= robot.width_m / 2
+        )
+        xy = xy[footprint | (np.hypot(xy[:, 0], xy[:, 1]) <= self.cfg.baselines.init_radius_m)]
+        ground = ground_height_m(points, -robot.sensor_height_m)
+        plane = ground_plane_points(float(scan.roll or 0.0), float(scan.pitch or 0.0), xy, ground)
+        prior, _ = bin_elevation(plane @ to_world.T + pose[:3], g, "mean")
+        return prior
 
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         from gpnav.config import to_dict
@@ -179,7 +207,10 @@ class PutnLikeMethod:
         to_world = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         self.global_map.add_points(points @ to_world.T + pose[:3])
         g = self.global_map.geometry
+        if self.prior is None:
+            self.prior = self._initial_ground(scan, points, pose, to_world)
         elevation = self.global_map.elevation
+        elevation = np.where(np.isfinite(elevation), elevation, self.prior)
         fit = plane_fit_traversability(elevation, g.resolution_m, self.cfg.robot, b)
         observed = np.isfinite(elevation)
         layers = {
@@ -204,7 +235,6 @@ class PutnLikeMethod:
             (float(goal_world[0]), float(goal_world[1])),
             self.cfg.planner.tau_crit,
             self.cfg.robot.planner_footprint_cells,
-            b.unknown_cost,
         )
         local_map = self._local_map(scan, layers, pose)
         local_map.config = to_dict(self.cfg)
@@ -223,7 +253,10 @@ class PutnLikeMethod:
         rc = np.clip(rc, 0, np.array(g.shape) - 1)
         wp = np.column_stack([world_to_map_xy(path, pose), z[rc[:, 0], rc[:, 1]] - pose[2]])
         return MethodStep(
-            local_map, path_plan(wp, whole, plan.cost, t1, seed), t1 - t0, time.perf_counter() - t1
+            local_map,
+            path_plan(wp, whole and plan.goal_reached, plan.cost, t1, seed),
+            t1 - t0,
+            time.perf_counter() - t1,
         )
 
 

@@ -1,7 +1,9 @@
 """What a trial run drives on: terrain, start, goal and the configuration that goes with them.
 
 Resolves the user's choice (a task, an environment, a terrain file, explicit start and goal) into
-one ``Scenario``, with the environment's presets under the user's configuration.
+one ``Scenario``, with the environment's presets under the user's configuration. ``preset`` applies
+environment A's or B's preset (critical values, tau_crit, iterations, replanning distance, speed
+limit) to any terrain, a loaded one included; an environment brings its own preset by default.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ class Scenario:
     where: str
     terrain_path: Path | None = None
     apron_m: float = 0.0
+    preset: str | None = None  # the environment preset under the configuration ("A", "B")
 
     def default_dir(self, method: str = "gp-rrt") -> Path:
         """``reports/trial-<where>-<label>``, suffixed ``-<method>[-<localisation>]`` for all
@@ -54,10 +57,13 @@ def resolve_scenario(
     config_path: str | Path | None = None,
     overrides: dict[str, Any] | None = None,
     apron_m: float = 0.0,
+    preset: str | None = None,
 ) -> Scenario:
     """The scenario a user asked for; ``InputError`` when the choice does not add up.
 
-    ``apron_m`` extends a loaded terrain with its border heights (see ``load_terrain``)."""
+    ``apron_m`` extends a loaded terrain with its border heights (see ``load_terrain``);
+    ``preset`` ("A" or "B") the environment preset to apply (default: the environment's own, none
+    for a loaded terrain)."""
     from gpnav.simulation.environments import ENV_PRESETS
     from gpnav.simulation.environments import task as get_task
 
@@ -79,7 +85,13 @@ def resolve_scenario(
     goal_xy = goal_xy or (chosen.goal_xy if chosen else None)
     if start_xy is None or goal_xy is None:
         raise InputError("give --task, or both --start X,Y and --goal X,Y")
-    base = merge(GpnavConfig(), ENV_PRESETS[env]) if env is not None else GpnavConfig()
+    if preset is not None:
+        preset = preset.strip().upper()
+        if preset not in ENV_PRESETS:
+            raise InputError(f"unknown preset {preset!r} (known: {', '.join(ENV_PRESETS)})")
+    else:
+        preset = env
+    base = merge(GpnavConfig(), ENV_PRESETS[preset]) if preset is not None else GpnavConfig()
     cfg = load_config(config_path, overrides, base)
     terrain = None
     if terrain_path is not None:
@@ -93,9 +105,13 @@ def resolve_scenario(
         env=env,
         terrain=terrain,
         label=chosen.name if chosen is not None and not explicit else "custom",
-        where=env
-        if env is not None
-        else Path(terrain_path).stem + (f"-apron{apron_m:g}" if apron_m > 0 else ""),
+        where=(
+            env
+            if env is not None
+            else Path(terrain_path).stem + (f"-apron{apron_m:g}" if apron_m > 0 else "")
+        )
+        + (f"-preset{preset}" if preset is not None and preset != env else ""),
         terrain_path=None if terrain_path is None else Path(terrain_path),
         apron_m=apron_m if terrain_path is not None else 0.0,
+        preset=preset,
     )

@@ -18,10 +18,16 @@ of its ``plane_window_cells`` window (needs ``min_plane_cells`` of them, else th
 
 and tau = 1 where inclination > slope_crit or roughness > roughness_crit (PUTN's hard limits).
 
+The limits are gp-rrt's: the robot's critical slope (``robot.slope_crit_rad``) for the plane's
+inclination and the planner's ``tau_crit`` and footprint.
+
 Planning (``plan_global``): 8-connected Dijkstra over cells whose planner footprint holds no
-blocked cell (assessed and tau > tau_crit); unknown cells are optimistic but penalised (a move
-into one costs ``1 + unknown_cost`` times its length), then line-of-sight shortcutting over the
-same cells.
+blocked cell, where a cell is blocked when tau > tau_crit or it is unknown (not assessed: where
+nothing was observed there is no plane, so, as in PUTN, no traversable surface), then
+line-of-sight shortcutting over the same cells. With the goal not (yet) reachable, the path leads
+to the reachable cell that an A* search through the unknown would pass: the least path length g
+plus straight distance h to the goal over the reachable cells at the edge of what was observed
+(ties within a cell broken by the smaller h); the trial replans as the map grows.
 """
 
 from __future__ import annotations
@@ -174,8 +180,9 @@ class GlobalPlan:
 
     path_xy: np.ndarray
     cost: float
-    plannable: np.ndarray  # H x W bool: footprint free of blocked cells
+    plannable: np.ndarray  # H x W bool: footprint free of blocked (or unknown) cells
     unknown: np.ndarray  # H x W bool: not assessed
+    goal_reached: bool = True  # False: the path ends at the edge of the observed map
 
 
 def plan_global(
@@ -185,17 +192,17 @@ def plan_global(
     goal_xy: tuple[float, float],
     tau_crit: float,
     footprint_cells: int,
-    unknown_cost: float,
 ) -> GlobalPlan | None:
-    """Shortest path to the goal over the global map (module docstring); None without one.
+    """Shortest path to the goal over the observed global map (module docstring), or towards it
+    to the edge of what was observed; None when the robot can go nowhere.
 
     ``tau`` is H x W with NaN for unknown cells. The robot's own footprint counts as free.
     """
     unknown = ~np.isfinite(tau)
-    blocked = ~unknown & (tau > tau_crit)
+    blocked = unknown | (tau > tau_crit)
     start = np.asarray(start_xy, float)
     goal = np.asarray(goal_xy, float)
-    if not geometry.contains(np.stack([start, goal])).all():
+    if not geometry.contains(start):
         return None
     (sr, sc), (gr, gc) = geometry.world_to_cell(np.stack([start, goal]))
     lo = footprint_cells // 2
@@ -203,11 +210,10 @@ def plan_global(
         max(sr - lo, 0) : sr - lo + footprint_cells, max(sc - lo, 0) : sc - lo + footprint_cells
     ] = False
     plannable = blocked_count_image(blocked, footprint_cells) == 0
-    if not (plannable[sr, sc] and plannable[gr, gc]):
+    if not plannable[sr, sc]:
         return None
     h, w = plannable.shape
     index = np.arange(h * w).reshape(h, w)
-    penalty = 1.0 + unknown_cost * unknown
     rows, cols, costs = [], [], []
     for dr, dc in _MOVES:
         r0, r1 = 0, h - dr
@@ -217,18 +223,31 @@ def plan_global(
         ok = plannable[a] & plannable[b]
         if dr and dc:
             ok &= plannable[r0 + dr : r1 + dr, c0:c1] & plannable[r0:r1, c0 + dc : c1 + dc]
-        step = geometry.resolution_m * math.hypot(dr, dc)
-        cost = step * 0.5 * (penalty[a] + penalty[b])
         rows.append(index[a][ok])
         cols.append(index[b][ok])
-        costs.append(cost[ok])
+        costs.append(np.full(int(ok.sum()), geometry.resolution_m * math.hypot(dr, dc)))
     graph = coo_matrix(
         (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
     ).tocsr()
-    s_i, g_i = int(index[sr, sc]), int(index[gr, gc])
+    s_i = int(index[sr, sc])
     dist, pred = dijkstra(graph, directed=False, indices=s_i, return_predecessors=True)
-    if not np.isfinite(dist[g_i]):
-        return None
+    inside = 0 <= gr < h and 0 <= gc < w
+    reached = inside and bool(np.isfinite(dist[gr * w + gc]))
+    if reached:
+        g_i = int(gr * w + gc)
+    else:  # towards the goal: least g + h over the reachable edge cells, then the smaller h
+        xs, ys = geometry.cell_centres()
+        to_goal = np.hypot(xs - goal[0], ys - goal[1]).ravel()
+        reachable = np.isfinite(dist)
+        edge = ndimage.binary_dilation(unknown, np.ones((3, 3), bool), iterations=lo + 1).ravel()
+        if not (reachable & edge).any():  # all observed and closed in: as near as it gets
+            edge = np.ones_like(edge)
+        total = np.where(reachable & edge, dist + to_goal, np.inf)
+        ties = np.flatnonzero(total <= total.min() + geometry.resolution_m)
+        g_i = int(ties[np.argmin(to_goal[ties])])
+        if g_i == s_i:
+            return None
+        goal = geometry.cell_to_world(np.array([g_i // w, g_i % w]))
     chain = [g_i]
     while chain[-1] != s_i:  # walks the path (K cells), not the grid
         chain.append(int(pred[chain[-1]]))
@@ -236,5 +255,5 @@ def plan_global(
     centres = geometry.cell_to_world(np.stack([cells // w, cells % w], axis=-1))
     path = np.vstack([start, centres[1:-1], goal]) if len(cells) > 1 else np.stack([start, goal])
     return GlobalPlan(
-        shortcut_path(plannable, geometry, path), float(dist[g_i]), plannable, unknown
+        shortcut_path(plannable, geometry, path), float(dist[g_i]), plannable, unknown, reached
     )

@@ -59,16 +59,40 @@ def terrain_window(
     return xs, ys, terrain.height(xs, ys)
 
 
+def contour_levels(heights_m: np.ndarray, target_bands: int = 10) -> np.ndarray:
+    """Contour levels chosen from the terrain's relief, not from its raw extremes.
+
+    The step is the "nice" value (1, 2, 2.5 or 5 x 10^k m) nearest to the relief (the 0.5-99.5
+    percentile range, so a few stray vertices do not set it) over ``target_bands``; the levels sit
+    half a step off the median height, so that wide flat ground (a mesh's ground plane with
+    numerical noise, the median of such a scene) lies inside one band instead of on a level line,
+    where the noise would draw thousands of hairline contours. They span the whole range.
+    """
+    z = np.asarray(heights_m, dtype=float)
+    z = z[np.isfinite(z)]
+    if z.size == 0:
+        return np.array([0.0, 1.0])
+    lo, hi = np.percentile(z, [0.5, 99.5])
+    relief = max(float(hi - lo), 1e-3)
+    raw = relief / target_bands
+    exponent = 10.0 ** np.floor(np.log10(raw))
+    nice = np.array([1.0, 2.0, 2.5, 5.0, 10.0]) * exponent
+    step = float(nice[np.argmin(np.abs(np.log(nice / raw)))])
+    base = float(np.median(z)) + step / 2
+    k_lo = np.floor((float(z.min()) - base) / step)
+    k_hi = np.ceil((float(z.max()) - base) / step)
+    return base + np.arange(k_lo, k_hi + 1) * step
+
+
 def draw_environment_paths(
     ax: Any,
     terrain: Terrain | None,
     series: list[TrialSeries],
     tasks: list[tuple[str, tuple[float, float], tuple[float, float]]] = (),
     title: str = "",
-    contour_step_m: float = 0.25,
 ) -> None:
-    """Topographic map (filled contours every ``contour_step_m``, elevation colour bar) of the
-    whole terrain with every trial's (x, y) path.
+    """Topographic map (filled contours at ``contour_levels``, elevation colour bar) of the whole
+    terrain with every trial's (x, y) path.
 
     Successful trials are solid lines in their method's colour; failed ones dashed red, ending in a
     cross. Each task in ``tasks`` (name, start, goal) gets a green start circle and an orange goal
@@ -77,9 +101,7 @@ def draw_environment_paths(
     colours = label_colours([s.label for s in series])
     if terrain is not None:
         xs, ys, zs = terrain_window(terrain, terrain.bounds_xy, cell_m=0.15)
-        zmin, zmax = float(np.min(zs)), float(np.max(zs))
-        levels = np.arange(np.floor(zmin / contour_step_m), np.ceil(zmax / contour_step_m) + 1)
-        levels = levels * contour_step_m if levels.size > 2 else np.linspace(zmin, zmax + 1e-6, 5)
+        levels = contour_levels(zs)
         filled = ax.contourf(xs, ys, zs, levels=levels, cmap="gist_earth", alpha=0.9)
         ax.contour(xs, ys, zs, levels=levels, colors="k", linewidths=0.3, alpha=0.5)
         ax.figure.colorbar(filled, ax=ax, label="elevation (m)", shrink=0.85)

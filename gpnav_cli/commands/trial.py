@@ -57,6 +57,14 @@ def trial(
     ] = 0.0,
     start: Annotated[str | None, typer.Option("--start", help="Start X,Y in m.")] = None,
     goal: Annotated[str | None, typer.Option("--goal", help="Goal X,Y in m.")] = None,
+    preset: Annotated[
+        str | None,
+        typer.Option(
+            "--preset",
+            help="Apply environment A's or B's preset (critical values, tau_crit, iterations, "
+            "replanning distance, speed limit), e.g. to a --terrain (default: the --env's own).",
+        ),
+    ] = None,
     localization: Annotated[
         str | None,
         typer.Option("--localization", help="gt (ground truth) or noisy (drift and noise)."),
@@ -82,6 +90,7 @@ def trial(
         config_path=config,
         overrides={"trial": {"localization": localization}} if localization is not None else None,
         apron_m=apron,
+        preset=preset,
     )
     for name in methods:
         out_dir = run_folder(out, name, scenario.cfg) if out else scenario.default_dir(name)

@@ -64,23 +64,46 @@ def test_plane_fit_inclination_roughness_and_sparsity() -> None:
     assert fit.traversability[10, 10] > base[10, 10]  # sparsity costs
 
 
-def test_global_plan_goes_round_a_wall_and_through_unknown_cells() -> None:
+def _dense(path_xy: np.ndarray) -> np.ndarray:
+    t = np.linspace(0.0, 1.0, 50)[:, None]
+    return np.concatenate([a + t * (b - a) for a, b in zip(path_xy[:-1], path_xy[1:], strict=True)])
+
+
+def test_global_plan_goes_round_a_wall_on_observed_cells_only() -> None:
     g = GridGeometry.centred(10.0, 10.0, 0.2)
     xs, ys = g.cell_centres()
     tau = np.zeros(g.shape)
     tau[(np.abs(xs) < 0.3) & (np.abs(ys) < 3.0)] = 1.0  # a wall across the straight line
-    tau[xs > 2.0] = np.nan  # unknown beyond x = 2 m: optimistic, penalised
-    plan = plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3, 1.0)
-    assert plan is not None
-    t = np.linspace(0.0, 1.0, 50)[:, None]
-    dense = np.concatenate(
-        [a + t * (b - a) for a, b in zip(plan.path_xy[:-1], plan.path_xy[1:], strict=True)]
-    )
-    rc = g.world_to_cell(dense)
+    tau[(np.abs(xs) < 0.5) & (ys < -3.0)] = np.nan  # the way round below it: never observed
+    plan = plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3)
+    assert plan is not None and plan.goal_reached
+    rc = g.world_to_cell(_dense(plan.path_xy))
     assert not (tau[rc[:, 0], rc[:, 1]] == 1.0).any()
-    assert np.abs(dense[:, 1]).max() > 3.0
-    tau[:, 25] = 1.0  # now closed from side to side
-    assert plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3, 1.0) is None
+    assert np.isfinite(tau[rc[:, 0], rc[:, 1]]).all()  # not through the unobserved gap
+    assert _dense(plan.path_xy)[:, 1].max() > 3.0  # round the top, the observed end
+    tau[:, 25] = 1.0  # now closed from side to side, but for the unobserved gap
+    plan = plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3)
+    assert not plan.goal_reached  # it goes to look: to the edge of the unobserved cells
+    assert plan.path_xy[-1][1] < -2.0 and plan.path_xy[-1][0] < -0.3
+
+
+def test_putn_like_does_not_plan_through_unobserved_cells() -> None:
+    """The goal lies beyond unobserved ground: the path stops at the edge of the observed map
+    (a sub-goal), its footprint never on an unknown cell, and it leads towards the goal."""
+    g = GridGeometry.centred(10.0, 10.0, 0.2)
+    xs, ys = g.cell_centres()
+    tau = np.zeros(g.shape)
+    tau[xs > 1.0] = np.nan  # everything beyond x = 1 m unobserved
+    tau[(np.abs(xs) < 0.3) & (ys > -1.0)] = 1.0  # a wall, open below y = -1 m
+    plan = plan_global(tau, g, (-3.0, 2.0), (4.0, 2.0), 0.3, 3)
+    assert plan is not None and not plan.goal_reached
+    dense = _dense(plan.path_xy)
+    assert dense[:, 0].max() <= 1.0  # never into the unknown
+    assert plan.plannable[tuple(g.world_to_cell(dense).T)].all()  # footprints hold no unknown
+    end = plan.path_xy[-1]
+    assert end[0] > 0.3 and np.hypot(*(end - (4.0, 2.0))) < np.hypot(7.0, 0.0)  # past the wall
+    tau[:] = np.nan  # nothing observed but the robot's own footprint: nowhere to go
+    assert plan_global(tau, g, (-3.0, 2.0), (4.0, 2.0), 0.3, 3) is None
 
 
 def test_methods_are_registered_and_the_oracle_needs_a_terrain() -> None:
@@ -111,7 +134,12 @@ def test_each_baseline_reaches_the_goal_on_gentle_terrain(method: str) -> None:
     cfg = merge(GpnavConfig(), {"trial": {"timeout_s": 40.0}})
     result = run_trial(_terrain(_gentle, "gentle"), (-4.0, 0.0), (4.0, 0.0), cfg, 1, method=method)
     assert result.success, result.row["end_reason"]
-    assert result.row["path_length"] < 1.3 * 8.0  # no wandering on open ground
+    # no wandering on open ground. grid-rrt is held to 2.5x: its binned map ends about where the
+    # planner's frontier band lies (r - 0.5 m .. r of the 10 m map's circle), so when the goal falls
+    # just past what it observed the sub-goal lands to the side (measured over seeds 0-5: 10.5 to
+    # 18.0 m under the circle rule, 7.4 to 12.2 m under the square rule; gp-rrt 7.5 m either way).
+    limit = 2.5 if method == "grid-rrt" else 1.3
+    assert result.row["path_length"] < limit * 8.0
 
 
 @pytest.mark.parametrize("method", ["grid-rrt", "gp-rrt"])

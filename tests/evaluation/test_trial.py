@@ -187,6 +187,30 @@ def test_scenario_resolves_tasks_presets_and_folders(tmp_path) -> None:
         resolve_scenario(env="B")
 
 
+def test_a_preset_applies_to_a_custom_terrain(tmp_path) -> None:
+    from pathlib import Path
+
+    import numpy as np
+    import pytest
+
+    from gpnav.errors import InputError
+    from gpnav.evaluation.scenario import resolve_scenario
+
+    np.savez(tmp_path / "dem.npz", heights=np.zeros((41, 41)), cell_size=0.5)
+    where = {"terrain_path": tmp_path / "dem.npz", "start_xy": (-8.0, 8.0), "goal_xy": (0.0, -4.0)}
+    plain = resolve_scenario(**where)
+    assert plain.preset is None and plain.cfg.planner.iterations == 1000
+    b = resolve_scenario(**where, preset="b")
+    assert b.preset == "B" and b.cfg.controller.max_speed_mps == 0.6  # the authors' limit in B
+    a = resolve_scenario(**where, preset="A", overrides={"planner": {"iterations": 50}})
+    assert a.cfg.robot.slope_crit_rad == 0.5236 and a.cfg.trial.replan_distance_m == 1.8
+    assert a.cfg.planner.iterations == 50  # the user's configuration stays on top
+    assert a.default_dir() == Path("reports/trial-dem-presetA-custom")
+    assert resolve_scenario(task="T3").cfg.controller.max_speed_mps == 0.6
+    with pytest.raises(InputError, match="unknown preset"):
+        resolve_scenario(**where, preset="C")
+
+
 def test_a_folder_of_trials_on_another_terrain_is_not_resumed(tmp_path) -> None:
     import json
 

@@ -75,7 +75,7 @@ def test_tasks_are_the_papers() -> None:
 )
 def test_presets_merge_into_the_config(env, crit, tau, iterations, replan) -> None:
     preset = ENV_PRESETS[env]
-    cfg = merge(GpnavConfig(), {k: v for k, v in preset.items() if k != "trial"})
+    cfg = merge(GpnavConfig(), {k: v for k, v in preset.items() if k in ("robot", "planner")})
     assert cfg.robot.slope_crit_rad == cfg.robot.flatness_crit_rad == crit
     assert cfg.planner.tau_crit == tau and cfg.planner.iterations == iterations
     assert preset["trial"] == {"replan_distance_m": replan}
