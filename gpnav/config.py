@@ -196,7 +196,7 @@ class BaselineConfig:
 
     statistic: str = "mean"  # mean | max of the points in a cell (grid-rrt and putn-like)
     memory_scans: int = 20  # grid-rrt fuses its last scans through the pose estimate; 1: one scan
-    fill_cells: int = 3  # grid-rrt: unknown cells this close (cells) to a known one take its height
+    fill_cells: int = 3  # grid-rrt, putn-like: gaps of observed ground up to 2x this (cells) filled
     init_radius_m: float = 3.0  # grid-rrt, putn-like, first scan: blind zone = ground under robot
     global_resolution_m: float = 0.2  # putn-like: cell of the global map over the terrain extent
     plane_window_cells: int = 5  # putn-like: plane-fitting window (odd)

@@ -11,7 +11,9 @@ Each is driven by the same trial loop, robot, controller, seeds and metrics as `
   final goal, or towards it to the edge of the observed map, replanned as the map grows
   (gpnav.mapping.global_map). At the first scan, like grid-rrt, the ground under the robot and
   its blind zone (``baselines.init_radius_m``) is the ground plane the robot stands on, used only
-  where no point fell. It follows the first ``horizon_m`` of each path and returns it as a
+  where no point fell, and gaps between what was observed narrower than ``2 * fill_cells`` (the
+  space between LiDAR rings) take the nearest observed height, as in grid-rrt; the edge of the
+  observed map does not move. It follows the first ``horizon_m`` of each path and returns it as a
   sub-goal, so the trial replans near its end.
 - ``oracle``: the shortest safe path on the ground-truth terrain (gpnav.evaluation.oracle), the
   bound the others are measured against. It ignores the scans.
@@ -72,6 +74,24 @@ def truncate_path(path_xy: np.ndarray, length_m: float) -> tuple[np.ndarray, boo
     f = (length_m - along[k - 1]) / max(seg[k - 1], 1e-12)
     cut = path_xy[k - 1] + f * (path_xy[k] - path_xy[k - 1])
     return np.vstack([path_xy[:k], cut]), False
+
+
+def close_gaps(elevation_m: np.ndarray, max_cells: int) -> np.ndarray:
+    """Unknown (NaN) cells in gaps of observed ground narrower than ``2 * max_cells`` cells (a
+    binary closing of the observed mask with a disc of radius ``max_cells``) take the height of the
+    nearest observed cell; the edge of the observed map does not move outwards."""
+    from scipy import ndimage
+
+    z = np.asarray(elevation_m, dtype=np.float64)
+    known = np.isfinite(z)
+    if max_cells <= 0 or not known.any() or known.all():
+        return z.copy()
+    r = np.arange(-max_cells, max_cells + 1)
+    disc = np.hypot(*np.meshgrid(r, r)) <= max_cells
+    pad = max_cells + 1  # closing near the border must not see the outside as observed
+    closed = ndimage.binary_closing(np.pad(known, pad), structure=disc)[pad:-pad, pad:-pad]
+    _, (ri, ci) = ndimage.distance_transform_edt(~known, return_indices=True)
+    return np.where(known, z, np.where(closed, z[ri, ci], np.nan))
 
 
 class GridRrtMethod:
@@ -211,6 +231,7 @@ class PutnLikeMethod:
             self.prior = self._initial_ground(scan, points, pose, to_world)
         elevation = self.global_map.elevation
         elevation = np.where(np.isfinite(elevation), elevation, self.prior)
+        elevation = close_gaps(elevation, int(b.fill_cells))
         fit = plane_fit_traversability(elevation, g.resolution_m, self.cfg.robot, b)
         observed = np.isfinite(elevation)
         layers = {

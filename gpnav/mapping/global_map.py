@@ -27,7 +27,8 @@ nothing was observed there is no plane, so, as in PUTN, no traversable surface),
 line-of-sight shortcutting over the same cells. With the goal not (yet) reachable, the path leads
 to the reachable cell that an A* search through the unknown would pass: the least path length g
 plus straight distance h to the goal over the reachable cells at the edge of what was observed
-(ties within a cell broken by the smaller h); the trial replans as the map grows.
+(next to an unknown region of at least ``min_unknown_m2``, at least ``min_subgoal_m`` away; ties
+within a cell broken by the smaller h); the trial replans as the map grows.
 """
 
 from __future__ import annotations
@@ -192,11 +193,16 @@ def plan_global(
     goal_xy: tuple[float, float],
     tau_crit: float,
     footprint_cells: int,
+    min_subgoal_m: float = 1.0,
+    min_unknown_m2: float = 4.0,
 ) -> GlobalPlan | None:
     """Shortest path to the goal over the observed global map (module docstring), or towards it
     to the edge of what was observed; None when the robot can go nowhere.
 
-    ``tau`` is H x W with NaN for unknown cells. The robot's own footprint counts as free.
+    ``tau`` is H x W with NaN for unknown cells. The robot's own footprint counts as free. A
+    sub-goal lies at least ``min_subgoal_m`` from the start, next to an unknown region of at least
+    ``min_unknown_m2`` (smaller holes in the observed ground, such as the gaps between LiDAR rings,
+    are no edge of the map).
     """
     unknown = ~np.isfinite(tau)
     blocked = unknown | (tau > tau_crit)
@@ -238,15 +244,21 @@ def plan_global(
     else:  # towards the goal: least g + h over the reachable edge cells, then the smaller h
         xs, ys = geometry.cell_centres()
         to_goal = np.hypot(xs - goal[0], ys - goal[1]).ravel()
-        reachable = np.isfinite(dist)
-        edge = ndimage.binary_dilation(unknown, np.ones((3, 3), bool), iterations=lo + 1).ravel()
+        away = np.hypot(xs - start[0], ys - start[1]).ravel() >= min_subgoal_m
+        reachable = np.isfinite(dist) & away
+        labels, _ = ndimage.label(unknown, np.ones((3, 3), bool))
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        open_unknown = sizes[labels] * geometry.resolution_m**2 >= min_unknown_m2
+        grown = ndimage.binary_dilation(open_unknown, np.ones((3, 3), bool), iterations=lo + 1)
+        edge = grown.ravel()
         if not (reachable & edge).any():  # all observed and closed in: as near as it gets
             edge = np.ones_like(edge)
         total = np.where(reachable & edge, dist + to_goal, np.inf)
+        if not np.isfinite(total.min()):
+            return None
         ties = np.flatnonzero(total <= total.min() + geometry.resolution_m)
         g_i = int(ties[np.argmin(to_goal[ties])])
-        if g_i == s_i:
-            return None
         goal = geometry.cell_to_world(np.array([g_i // w, g_i % w]))
     chain = [g_i]
     while chain[-1] != s_i:  # walks the path (K cells), not the grid

@@ -77,6 +77,9 @@ ENV_PRESETS: dict[str, dict] = {
         "planner": {"tau_crit": 0.6, "iterations": 1000},
         "trial": {"replan_distance_m": 1.4},
         "controller": {"max_speed_mps": 0.6},
+        # measured: T2 with ground truth, seeds 0-9, 7/10 at the default 80 inducing points and
+        # 10/10 (38.0 +- 2.7 m) at 300 (the authors used 500); about 5x the map time per frame
+        "sgp": {"inducing_points": 300},
     },
 }
 

@@ -74,17 +74,17 @@ def test_global_plan_goes_round_a_wall_on_observed_cells_only() -> None:
     xs, ys = g.cell_centres()
     tau = np.zeros(g.shape)
     tau[(np.abs(xs) < 0.3) & (np.abs(ys) < 3.0)] = 1.0  # a wall across the straight line
-    tau[(np.abs(xs) < 0.5) & (ys < -3.0)] = np.nan  # the way round below it: never observed
+    tau[(np.abs(xs) < 1.5) & (ys < -3.0)] = np.nan  # the way round below it: never observed
     plan = plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3)
     assert plan is not None and plan.goal_reached
     rc = g.world_to_cell(_dense(plan.path_xy))
     assert not (tau[rc[:, 0], rc[:, 1]] == 1.0).any()
     assert np.isfinite(tau[rc[:, 0], rc[:, 1]]).all()  # not through the unobserved gap
     assert _dense(plan.path_xy)[:, 1].max() > 3.0  # round the top, the observed end
-    tau[:, 25] = 1.0  # now closed from side to side, but for the unobserved gap
+    tau[np.isfinite(tau[:, 25]), 25] = 1.0  # now closed from side to side, but for the unknown
     plan = plan_global(tau, g, (-3.0, 0.0), (3.5, 0.0), 0.3, 3)
     assert not plan.goal_reached  # it goes to look: to the edge of the unobserved cells
-    assert plan.path_xy[-1][1] < -2.0 and plan.path_xy[-1][0] < -0.3
+    assert plan.path_xy[-1][1] < -2.0 and plan.path_xy[-1][0] < -0.3  # this side of the wall
 
 
 def test_putn_like_does_not_plan_through_unobserved_cells() -> None:
@@ -152,3 +152,16 @@ def test_grid_rrt_and_gp_rrt_go_round_a_wall(method: str) -> None:
     x, y = result.trajectory["x"], result.trajectory["y"]
     assert (_wall(x, y) < 0.05).all()  # the base never climbed onto the wall
     assert np.abs(y).max() > 2.5  # it went round an end of it
+
+
+def test_putn_like_fills_gaps_between_observed_ground_but_not_beyond_it() -> None:
+    from gpnav.evaluation.baselines import close_gaps
+
+    z = np.full((30, 30), np.nan)
+    z[:, :10] = 0.1  # observed, a 4-cell gap (a space between LiDAR rings), observed again
+    z[:, 14:20] = 0.2
+    filled = close_gaps(z, 3)[3:-3]  # (the rows at the map's border are closed less)
+    assert np.isfinite(filled[:, :20]).all()  # the gap is bridged with the nearest heights
+    np.testing.assert_array_equal(filled[:, 10:12], 0.1)
+    np.testing.assert_array_equal(filled[:, 12:14], 0.2)
+    assert np.isnan(filled[:, 20:]).all()  # the edge of the observed map stays where it was
