@@ -24,8 +24,10 @@ def _imported(modules: str, watch: tuple[str, ...]) -> list[str]:
     [
         "gpnav.mapping.pipeline",
         "gpnav.mapping.sgp",
+        "gpnav.mapping.mosaic",
         "gpnav.traversability.features",
         "gpnav.planning.rrt_star",
+        "gpnav.planning.sequence",
         "gpnav.control.diff_drive",
     ],
 )
