@@ -103,9 +103,9 @@ class PlannerConfig:
     goal_bias: float = 0.05  # share of RRT* samples drawn at the goal (or its sample on the map)
     goal_tolerance_m: float = 0.5
     # Cells with tau above this block a footprint. The authors' 0.3 (env B) and 0.4 (env A) were
-    # thresholds on per-map min-max normalised traversability; on gpnav's absolute scale a plain
-    # 15 deg slope already scores about 0.7 (its 5 x 5 window rises 0.3 m = step_crit), so the
-    # absolute-scale defaults are 0.6 (B) and 0.7 (A).
+    # thresholds on per-map min-max normalised traversability; on gpnav's absolute scale a plane
+    # scores (w_slope + w_flatness) slope / slope_crit (its step height is 0), so 0.6 blocks a
+    # plane just past the robot's critical slope, in both environments (each with its own crit).
     tau_crit: float = 0.6
     coll_max: int = 3
     traversability_cost: float = 0.0  # weight of the mean tau along an edge, added to 3D length

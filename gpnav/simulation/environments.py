@@ -63,12 +63,12 @@ TASKS: dict[str, Task] = {
 # launch files: the Husky's critical slope and flatness, the planner's iterations and the
 # replanning distance to the end of the path (the trial config's), the controller's speed limit
 # (B: 0.6 m/s, the authors' diff_drive.yaml; A keeps 0.7 m/s: the paper's T1 v_avg of 0.71 m/s is
-# above 0.6). tau_crit is the authors' value moved to gpnav's absolute traversability scale (see
-# PlannerConfig.tau_crit). ``gpnav trial --preset A|B`` applies one to any terrain.
+# above 0.6). tau_crit is 0.6 in both, on gpnav's absolute traversability scale (see
+# PlannerConfig.tau_crit): a plane at the robot's critical slope scores w_slope + w_flatness = 0.6. ``gpnav trial --preset A|B`` applies one to any terrain.
 ENV_PRESETS: dict[str, dict] = {
     "A": {
         "robot": {"slope_crit_rad": 0.5236, "flatness_crit_rad": 0.5236},
-        "planner": {"tau_crit": 0.7, "iterations": 1200},
+        "planner": {"tau_crit": 0.6, "iterations": 1200},
         "trial": {"replan_distance_m": 1.8},
         "controller": {"max_speed_mps": 0.7},
     },

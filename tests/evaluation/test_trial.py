@@ -180,7 +180,7 @@ def test_scenario_resolves_tasks_presets_and_folders(tmp_path) -> None:
     noisy = resolve_scenario(task="T1", overrides={"trial": {"localization": "noisy"}})
     assert noisy.default_dir("oracle") == Path("reports/trial-A-T1-oracle-noisy")
     custom = resolve_scenario(env="A", start_xy=(1.0, 2.0), goal_xy=(3.0, 4.0))
-    assert custom.label == "custom" and custom.cfg.planner.tau_crit == 0.7
+    assert custom.label == "custom" and custom.cfg.planner.iterations == 1200
     with pytest.raises(InputError, match="belongs to environment A"):
         resolve_scenario(task="T1", env="B")
     with pytest.raises(InputError, match="start"):

@@ -71,7 +71,7 @@ def test_tasks_are_the_papers() -> None:
 
 @pytest.mark.parametrize(
     ("env", "crit", "tau", "iterations", "replan"),
-    [("A", 0.5236, 0.7, 1200, 1.8), ("B", 0.436, 0.6, 1000, 1.4)],
+    [("A", 0.5236, 0.6, 1200, 1.8), ("B", 0.436, 0.6, 1000, 1.4)],
 )
 def test_presets_merge_into_the_config(env, crit, tau, iterations, replan) -> None:
     preset = ENV_PRESETS[env]
