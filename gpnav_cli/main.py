@@ -6,10 +6,12 @@ from __future__ import annotations
 import typer
 
 from gpnav import __version__
-from gpnav_cli.commands import export, info, map, mosaic, plan, report, trial
+from gpnav_cli.commands import export, info, map, mosaic, plan, report, sweep, trial
+from gpnav_cli.common import OneLineErrors
 
 app = typer.Typer(
     name="gpnav",
+    cls=OneLineErrors,
     help="Gaussian-process traversability analysis and mapless navigation (ICRA 2024).",
     no_args_is_help=True,
     add_completion=False,
@@ -40,6 +42,7 @@ app.command("trial")(trial.trial)
 app.command("report")(report.report)
 app.command("mosaic")(mosaic.mosaic)
 app.command("export")(export.export)
+app.command("sweep")(sweep.sweep)
 
 if __name__ == "__main__":
     app()

@@ -35,6 +35,7 @@ from gpnav.config import RobotProfile
 from gpnav.errors import InputError
 from gpnav.grid import GridGeometry, map_to_world_xy, world_to_map_xy
 from gpnav.mapping.local_map import LocalMap, NamedLayers
+from gpnav.npzfile import load_npz
 
 MOSAIC_LAYERS = ("elevation", "variance", "traversability")
 MIN_VARIANCE_M2 = 1e-8  # a floor, so that a zero variance cannot take an infinite weight
@@ -69,11 +70,9 @@ class Mosaic(NamedLayers):
     def load(cls, path: str | Path) -> Mosaic:
         """Read a file written by ``save``; anything else is an ``InputError``."""
         path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                data = {k: npz[k] for k in npz.files}
-        except Exception as exc:
-            raise InputError(f"not a gpnav mosaic file ({type(exc).__name__})", path) from exc
+        if not path.is_file():
+            raise InputError("no such file", path)
+        data = load_npz(path)  # a damaged archive is an InputError naming the file
         missing = [k for k in (*MOSAIC_LAYERS, "count", "origin", "resolution") if k not in data]
         if missing:
             raise InputError(f"not a gpnav mosaic file (missing {', '.join(missing)})", path)
@@ -103,6 +102,9 @@ def frame_files(map_dir: str | Path) -> list[Path]:
     return files
 
 
+MAX_MOSAIC_CELLS = 25_000_000  # 5000 x 5000 cells: 100 MB a float32 layer
+
+
 def _world_geometry(maps: list[LocalMap], resolution_m: float) -> GridGeometry:
     """The smallest grid at ``resolution_m`` (cells on multiples of it) covering every frame."""
     corners = []
@@ -114,6 +116,11 @@ def _world_geometry(maps: list[LocalMap], resolution_m: float) -> GridGeometry:
     lo = np.floor(pts.min(axis=0) / resolution_m) * resolution_m
     hi = np.ceil(pts.max(axis=0) / resolution_m) * resolution_m
     w, h = (int(v) for v in np.rint((hi - lo) / resolution_m) + 1)
+    if w * h > MAX_MOSAIC_CELLS:
+        raise InputError(
+            f"a mosaic of {h} x {w} cells at {resolution_m:g} m (at most {MAX_MOSAIC_CELLS:,} "
+            "cells): the frames' poses are too far apart for this resolution"
+        )
     return GridGeometry((h, w), (float(lo[0]), float(lo[1])), resolution_m)
 
 

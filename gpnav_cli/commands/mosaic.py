@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console
+from gpnav_cli.common import cli_errors, console, finite
 
 
 @cli_errors
@@ -19,7 +19,11 @@ def mosaic(
     ] = None,
     resolution: Annotated[
         float | None,
-        typer.Option("--resolution", help="Cell size in m [default: the frames']."),
+        typer.Option(
+            "--resolution",
+            callback=finite,
+            help="Cell size in m [default: the frames'].",
+        ),
     ] = None,
     figure: Annotated[bool, typer.Option("--figure/--no-figure", help="Write mosaic.png.")] = True,
 ) -> None:

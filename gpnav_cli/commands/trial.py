@@ -8,9 +8,10 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, parse_xy
+from gpnav_cli.common import cli_errors, console, finite, parse_xy
 
 if TYPE_CHECKING:
+    from gpnav.evaluation.backends import Backend
     from gpnav.evaluation.scenario import Scenario
 
 
@@ -22,7 +23,7 @@ def trial(
     task: Annotated[
         str | None, typer.Option("--task", help="Task T1..T4 (its start and goal).")
     ] = None,
-    n: Annotated[int, typer.Option("--n", min=1, help="Number of trials.")] = 10,
+    n: Annotated[int, typer.Option("--n", min=1, max=100_000, help="Number of trials.")] = 10,
     method: Annotated[
         str,
         typer.Option(
@@ -31,8 +32,21 @@ def trial(
             "each runs the same seeds into its own folder (suffix -<method>[-noisy]).",
         ),
     ] = "gp-rrt",
-    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = 1,
-    seed: Annotated[int, typer.Option("--seed", help="Base seed; trial i uses seed + i.")] = 0,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),
+    ] = None,
+    backend: Annotated[
+        str,
+        typer.Option("--backend", help="local (a process pool) or ray (needs the ray extra)."),
+    ] = "local",
+    address: Annotated[
+        str | None,
+        typer.Option("--address", help="Ray cluster address (default: a local Ray for the run)."),
+    ] = None,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, max=2**31, help="Base seed; trial i uses seed + i.")
+    ] = 0,
     out: Annotated[
         Path | None,
         typer.Option("--out", help="Output folder (default reports/trial-<env>-<task>/)."),
@@ -52,6 +66,8 @@ def trial(
         typer.Option(
             "--apron",
             min=0.0,
+            max=200.0,
+            callback=finite,
             help="Extend a --terrain by this many m on every side with its border heights.",
         ),
     ] = 0.0,
@@ -91,13 +107,16 @@ def trial(
         apron_m=apron,
         preset=preset,
     )
-    for name in methods:
-        out_dir = run_folder(out, name, scenario.cfg) if out else scenario.default_dir(name)
-        _run_method(scenario, name, out_dir, n, seed, workers, record)
+    from gpnav.evaluation.backends import make_backend
+
+    with make_backend(backend, workers, address) as pool:
+        for name in methods:
+            out_dir = run_folder(out, name, scenario.cfg) if out else scenario.default_dir(name)
+            _run_method(scenario, name, out_dir, n, seed, pool, record)
 
 
 def _run_method(
-    scenario: Scenario, method: str, out_dir: Path, n: int, seed: int, workers: int, record: bool
+    scenario: Scenario, method: str, out_dir: Path, n: int, seed: int, pool: Backend, record: bool
 ) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
@@ -111,21 +130,7 @@ def _run_method(
             bar.update(job, completed=done, total=total)
 
         run = run_trials(
-            n,
-            scenario.cfg,
-            out_dir,
-            scenario.start_xy,
-            scenario.goal_xy,
-            env=scenario.env,
-            terrain=scenario.terrain,
-            task=scenario.label,
-            seed=seed,
-            workers=workers,
-            record=record,
-            method=method,
-            progress=progress,
-            terrain_path=scenario.terrain_path,
-            terrain_apron_m=scenario.apron_m,
+            scenario, n, out_dir, seed, method, record=record, backend=pool, progress=progress
         )
     s = run.summary
     m = s.get("metrics_success") or {}
