@@ -24,6 +24,7 @@ MeanFunction = Literal["linear", "constant"]
 RobotName = Literal["husky", "jackal"]
 CellStatistic = Literal["mean", "max"]
 LocalizationMode = Literal["gt", "noisy"]
+FrontierRule = Literal["circle", "square"]
 
 
 @dataclass
@@ -122,7 +123,7 @@ class PlannerConfig:
     # frontier_band_m inside that circle and ahead of the robot (x > frontier_min_x_m in its frame)
     # is a frontier node, and a node beyond the circle is rejected. "square": the paper's literal
     # rule, the node's footprint leaves the (square) map, in every direction.
-    frontier_rule: str = "circle"
+    frontier_rule: FrontierRule = "circle"
     frontier_band_m: float = 0.5
     frontier_min_x_m: float = -0.25
     alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)
@@ -346,6 +347,8 @@ LIMITS: dict[str, Limit] = {
     "planner.alpha_visited": _nonneg(1e3),
     "planner.visited_radius_m": _nonneg(1e3),
     "planner.seed": _nonneg(MAX_SEED),
+    "planner.frontier_band_m": _pos(1e3),
+    "planner.frontier_min_x_m": Limit(-1e3, 1e3),
     "controller.rate_hz": _pos(1e4),
     "controller.k_rho": _pos(1e3),
     "controller.k_alpha": _pos(1e3),
@@ -397,7 +400,6 @@ LIMITS: dict[str, Limit] = {
     "baselines.weight_inclination": _nonneg(1.0),
     "baselines.weight_roughness": _nonneg(1.0),
     "baselines.weight_sparsity": _nonneg(1.0),
-    "baselines.unknown_cost": _nonneg(1e3),
     "baselines.horizon_m": _pos(1e4),
 }
 
