@@ -132,19 +132,25 @@ def _terrain(fn, name: str) -> Terrain:
     return Terrain.from_function(fn, GridGeometry.centred(24.0, 24.0, 0.1), name)
 
 
-@pytest.mark.parametrize("method", ["grid-rrt", "putn-like", "oracle"])
+# Known defect, kept visible: under the circle frontier rule grid-rrt detours on open ground (13.6 m
+# for 8 m on seed 1; 10.5-18.0 m over seeds 0-5, against 7.4-12.2 m under the square rule). Its
+# binned map ends about where the frontier band lies (r - 0.5 m .. r), so a goal just past what it
+# observed sends the sub-goal sideways. gp-rrt drives 7.5 m under either rule.
+GRID_RRT_DETOUR = pytest.mark.xfail(
+    strict=True, reason="grid-rrt detours under the circle frontier rule (known defect)"
+)
+
+
+@pytest.mark.parametrize(
+    "method", [pytest.param("grid-rrt", marks=GRID_RRT_DETOUR), "putn-like", "oracle"]
+)
 def test_each_baseline_reaches_the_goal_on_gentle_terrain(method: str) -> None:
     from gpnav.evaluation.trial import run_trial
 
     cfg = merge(GpnavConfig(), {"trial": {"timeout_s": 40.0}})
     result = run_trial(_terrain(_gentle, "gentle"), (-4.0, 0.0), (4.0, 0.0), cfg, 1, method=method)
     assert result.success, result.row["end_reason"]
-    # no wandering on open ground. grid-rrt is held to 2.5x: its binned map ends about where the
-    # planner's frontier band lies (r - 0.5 m .. r of the 10 m map's circle), so when the goal falls
-    # just past what it observed the sub-goal lands to the side (measured over seeds 0-5: 10.5 to
-    # 18.0 m under the circle rule, 7.4 to 12.2 m under the square rule; gp-rrt 7.5 m either way).
-    limit = 2.5 if method == "grid-rrt" else 1.3
-    assert result.row["path_length"] < limit * 8.0
+    assert result.row["path_length"] < 1.3 * 8.0  # no wandering on open ground
 
 
 @pytest.mark.parametrize("method", ["grid-rrt", "gp-rrt"])
