@@ -24,6 +24,7 @@ MeanFunction = Literal["linear", "constant"]
 RobotName = Literal["husky", "jackal"]
 CellStatistic = Literal["mean", "max"]
 LocalizationMode = Literal["gt", "noisy"]
+FrontierRule = Literal["circle", "square"]
 
 
 @dataclass
@@ -128,15 +129,23 @@ class PlannerConfig:
     iterations: int = 1000
     step_m: float = 0.5
     near_radius_m: float = 1.0
-    goal_bias: float = 0.05
+    goal_bias: float = 0.05  # share of RRT* samples drawn at the goal (or its sample on the map)
     goal_tolerance_m: float = 0.5
     # Cells with tau above this block a footprint. The authors' 0.3 (env B) and 0.4 (env A) were
-    # thresholds on per-map min-max normalised traversability; on gpnav's absolute scale a plain
-    # 15 deg slope already scores about 0.7 (its 5 x 5 window rises 0.3 m = step_crit), so the
-    # absolute-scale defaults are 0.6 (B) and 0.7 (A).
+    # thresholds on per-map min-max normalised traversability; on gpnav's absolute scale a plane
+    # scores (w_slope + w_flatness) slope / slope_crit (its step height is 0), so 0.6 blocks a
+    # plane just past the robot's critical slope, in both environments (each with its own crit).
     tau_crit: float = 0.6
     coll_max: int = 3
     traversability_cost: float = 0.0  # weight of the mean tau along an edge, added to 3D length
+    # Frontier nodes (sub-goal candidates). "circle": the paper takes the local map as a circle of
+    # radius half its width round the robot (Sec. III-D); after the authors' planner, a node within
+    # frontier_band_m inside that circle and ahead of the robot (x > frontier_min_x_m in its frame)
+    # is a frontier node, and a node beyond the circle is rejected. "square": the paper's literal
+    # rule, the node's footprint leaves the (square) map, in every direction.
+    frontier_rule: FrontierRule = "circle"
+    frontier_band_m: float = 0.5
+    frontier_min_x_m: float = -0.25
     alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)
     alpha_edge: float = 0.2  # sub-goal weight of the distance to the map circle (E)
     # Not in the paper: weight of a penalty on sub-goals near where the robot has been (0 = off).
@@ -220,8 +229,8 @@ class BaselineConfig:
 
     statistic: CellStatistic = "mean"  # mean | max of a cell's points (grid-rrt, putn-like)
     memory_scans: int = 20  # grid-rrt fuses its last scans through the pose estimate; 1: one scan
-    fill_cells: int = 3  # grid-rrt: unknown cells this close (cells) to a known one take its height
-    init_radius_m: float = 3.0  # grid-rrt, first scan: the blind zone is the ground under the robot
+    fill_cells: int = 3  # grid-rrt, putn-like: gaps of observed ground up to 2x this (cells) filled
+    init_radius_m: float = 3.0  # grid-rrt, putn-like, first scan: blind zone = ground under robot
     global_resolution_m: float = 0.2  # putn-like: cell of the global map over the terrain extent
     plane_window_cells: int = 5  # putn-like: plane-fitting window (odd)
     min_plane_cells: int = 6  # putn-like: fewer observed cells in the window: the cell is unknown
@@ -230,7 +239,6 @@ class BaselineConfig:
     weight_inclination: float = 0.4  # putn-like weights of plane inclination (vs slope_crit_rad),
     weight_roughness: float = 0.4  # roughness and sparsity in its traversability
     weight_sparsity: float = 0.2
-    unknown_cost: float = 1.0  # putn-like: a move into unknown cells costs (1 + this) x its length
     horizon_m: float = 4.0  # putn-like follows this much of its global path, then replans
 
 
@@ -362,6 +370,8 @@ LIMITS: dict[str, Limit] = {
     "planner.alpha_visited": _nonneg(1e3),
     "planner.visited_radius_m": _nonneg(1e3),
     "planner.seed": _nonneg(MAX_SEED),
+    "planner.frontier_band_m": _pos(1e3),
+    "planner.frontier_min_x_m": Limit(-1e3, 1e3),
     "controller.rate_hz": _pos(1e4),
     "controller.k_rho": _pos(1e3),
     "controller.k_alpha": _pos(1e3),
@@ -412,7 +422,6 @@ LIMITS: dict[str, Limit] = {
     "baselines.weight_inclination": _nonneg(1.0),
     "baselines.weight_roughness": _nonneg(1.0),
     "baselines.weight_sparsity": _nonneg(1.0),
-    "baselines.unknown_cost": _nonneg(1e3),
     "baselines.horizon_m": _pos(1e4),
 }
 

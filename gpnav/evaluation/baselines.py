@@ -5,10 +5,17 @@ Each is driven by the same trial loop, robot, controller, seeds and metrics as `
 - ``grid-rrt``: the paper's traversability and RRT* (``plan_path``) on a plain binned elevation
   grid (gpnav.mapping.binned) instead of the GP: what the GP buys, measured.
 - ``putn-like``: a re-implementation of the idea of PUTN (Jian et al. 2022), not PUTN itself: a
-  global map of every scan of the trial, plane-fitting traversability and a path to the final
-  goal over it, replanned as the map grows (gpnav.mapping.global_map for the map,
-  gpnav.planning.global_plan for the path). It follows the first ``horizon_m`` of each path and
-  returns it as a sub-goal, so the trial replans near its end.
+  global map of what the trial's scans observed, plane-fitting traversability (inclination,
+  roughness, sparsity) with gp-rrt's limits (the robot's critical slope, the planner's tau_crit
+  and footprint), and a path over the observed cells only (unknown is not traversable) to the
+  final goal, or towards it to the edge of the observed map, replanned as the map grows
+  (gpnav.mapping.global_map for the map, gpnav.planning.global_plan for the path). At
+  the first scan, like grid-rrt, the ground under the robot and
+  its blind zone (``baselines.init_radius_m``) is the ground plane the robot stands on, used only
+  where no point fell, and gaps between what was observed narrower than ``2 * fill_cells`` (the
+  space between LiDAR rings) take the nearest observed height, as in grid-rrt; the edge of the
+  observed map does not move. It follows the first ``horizon_m`` of each path and returns it as a
+  sub-goal, so the trial replans near its end.
 - ``oracle``: the shortest safe path on the ground-truth terrain (gpnav.evaluation.oracle), the
   bound the others are measured against. It ignores the scans.
 
@@ -70,6 +77,24 @@ def truncate_path(path_xy: np.ndarray, length_m: float) -> tuple[np.ndarray, boo
     return np.vstack([path_xy[:k], cut]), False
 
 
+def close_gaps(elevation_m: np.ndarray, max_cells: int) -> np.ndarray:
+    """Unknown (NaN) cells in gaps of observed ground narrower than ``2 * max_cells`` cells (a
+    binary closing of the observed mask with a disc of radius ``max_cells``) take the height of the
+    nearest observed cell; the edge of the observed map does not move outwards."""
+    from scipy import ndimage
+
+    z = np.asarray(elevation_m, dtype=np.float64)
+    known = np.isfinite(z)
+    if max_cells <= 0 or not known.any() or known.all():
+        return z.copy()
+    r = np.arange(-max_cells, max_cells + 1)
+    disc = np.hypot(*np.meshgrid(r, r)) <= max_cells
+    pad = max_cells + 1  # closing near the border must not see the outside as observed
+    closed = ndimage.binary_closing(np.pad(known, pad), structure=disc)[pad:-pad, pad:-pad]
+    _, (ri, ci) = ndimage.distance_transform_edt(~known, return_indices=True)
+    return np.where(known, z, np.where(closed, z[ri, ci], np.nan))
+
+
 class GridRrtMethod:
     """The paper's traversability and RRT* on a binned elevation grid fused over scans."""
 
@@ -125,6 +150,7 @@ class PutnLikeMethod:
         self.cfg = cfg
         self.context = context if context is not None else MethodContext()
         self.global_map = None  # GlobalElevationMap, made at the first scan
+        self.prior: np.ndarray | None = None  # H x W: the first scan's ground plane, NaN elsewhere
 
     def _local_map(self, scan: Scan, layers: dict[str, np.ndarray], pose: np.ndarray) -> LocalMap:
         """The global layers sampled on the local grid around the sensor (z relative to it)."""
@@ -153,6 +179,28 @@ class PutnLikeMethod:
             hyperparameters={"method": "putn-like (re-implementation of the PUTN idea)"},
         )
 
+    def _initial_ground(
+        self, scan: Scan, points: np.ndarray, pose: np.ndarray, to_world: np.ndarray
+    ) -> np.ndarray:
+        """The first scan's ground plane under the robot within ``init_radius_m`` (and its
+        footprint) on the global grid, fixed frame; NaN elsewhere."""
+        from gpnav.mapping.binned import bin_elevation, ground_height_m, ground_plane_points
+
+        g = self.global_map.geometry
+        robot = self.cfg.robot
+        step = g.resolution_m / 2
+        reach = max(float(self.cfg.baselines.init_radius_m), robot.length_m / 2, robot.width_m / 2)
+        axis = np.arange(-reach, reach + 1e-9, step)
+        xy = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+        footprint = (np.abs(xy[:, 0]) <= robot.length_m / 2) & (
+            np.abs(xy[:, 1]) <= robot.width_m / 2
+        )
+        xy = xy[footprint | (np.hypot(xy[:, 0], xy[:, 1]) <= self.cfg.baselines.init_radius_m)]
+        ground = ground_height_m(points, -robot.sensor_height_m)
+        plane = ground_plane_points(float(scan.roll or 0.0), float(scan.pitch or 0.0), xy, ground)
+        prior, _ = bin_elevation(plane @ to_world.T + pose[:3], g, "mean")
+        return prior
+
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         from gpnav.config import to_dict
         from gpnav.ingest.preprocess import preprocess
@@ -177,7 +225,11 @@ class PutnLikeMethod:
         to_world = yaw_rotation(float(pose[5]))
         self.global_map.add_points(points @ to_world.T + pose[:3])
         g = self.global_map.geometry
+        if self.prior is None:
+            self.prior = self._initial_ground(scan, points, pose, to_world)
         elevation = self.global_map.elevation
+        elevation = np.where(np.isfinite(elevation), elevation, self.prior)
+        elevation = close_gaps(elevation, int(b.fill_cells))
         fit = plane_fit_traversability(elevation, g.resolution_m, self.cfg.robot, b)
         layers = grid_layers(elevation, g, self.cfg)  # with PUTN's plane fit for flatness and tau
         layers["flatness"] = fit.inclination_rad
@@ -192,7 +244,6 @@ class PutnLikeMethod:
             (float(goal_world[0]), float(goal_world[1])),
             self.cfg.planner.tau_crit,
             self.cfg.robot.planner_footprint_cells,
-            b.unknown_cost,
         )
         local_map = self._local_map(scan, layers, pose)
         local_map.config = to_dict(self.cfg)
@@ -211,7 +262,10 @@ class PutnLikeMethod:
         rc = np.clip(rc, 0, np.array(g.shape) - 1)
         wp = np.column_stack([world_to_map_xy(path, pose), z[rc[:, 0], rc[:, 1]] - pose[2]])
         return MethodStep(
-            local_map, path_plan(wp, whole, plan.cost, t1, seed), t1 - t0, time.perf_counter() - t1
+            local_map,
+            path_plan(wp, whole and plan.goal_reached, plan.cost, t1, seed),
+            t1 - t0,
+            time.perf_counter() - t1,
         )
 
 

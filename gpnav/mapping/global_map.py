@@ -17,6 +17,9 @@ of its ``plane_window_cells`` window (needs ``min_plane_cells`` of them, else th
                + w_s sparsity / sparsity_crit, 0, 1),
 
 and tau = 1 where inclination > slope_crit or roughness > roughness_crit (PUTN's hard limits).
+
+The limits are gp-rrt's: the robot's critical slope (``robot.slope_crit_rad``) for the plane's
+inclination, and (in ``gpnav.planning.global_plan``) the planner's ``tau_crit`` and footprint.
 """
 
 from __future__ import annotations

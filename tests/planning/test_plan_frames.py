@@ -116,8 +116,9 @@ def test_frame_without_a_path_is_listed_and_exits_1_and_the_report_flips_through
 ) -> None:
     folder = tmp_path / "map-run"
     poses = write_map_folder(folder, boxed={3})
-    goal_world = np.array([4.5, 3.5])  # outside the box of frame 3, where the robot is shut in
-    goal = "4.5,3.5"
+    # outside the box of frame 3, where the robot is shut in; inside frame 0's map circle (4.6 m)
+    goal_world = np.array([3.0, 3.5])
+    goal = "3,3.5"
     res = runner.invoke(app, ["plan", str(folder), "--goal", goal, "--frames", "0:5"])
     assert res.exit_code == 1, res.output
     assert "no traversable path in frames: 3" in res.output
