@@ -86,10 +86,12 @@ def test_a_30cm_step_edge_is_flagged_at_the_right_cells(make_scan) -> None:
     far = seen & (xs <= edge_x - 1.0)
     assert near.sum() > 10 and far.sum() > 100
     # The GP (lengthscale about 1 m) smooths the 0.3 m step into a ramp, and the robot standing
-    # on a ramp stands on its plane: the step height (relative to that plane) stays small there
-    # and the slope term flags the edge instead (measured: slope 0.37 rad at the edge, 0.02 rad
-    # a metre before it).
-    assert np.all(np.abs(step[near | far]) <= 0.5 * CFG.robot.step_crit_m)
+    # on a ramp stands on its plane: the step height (relative to that plane) stays small away
+    # from the edge and the slope term flags the edge (measured: slope 0.38 rad at the edge).
+    # Cells holding points keep their own heights (issue 10's per-cell fusion), so at the edge
+    # the step height sees part of the step (measured up to 0.24 m), never more than it.
+    assert np.all(np.abs(step[far]) <= 0.5 * CFG.robot.step_crit_m)
+    assert np.all(np.abs(step[near]) <= CFG.robot.step_crit_m)
     assert np.median(local_map["slope"][near]) > 0.25
     tau = local_map["traversability"]
     assert np.median(tau[near]) > np.median(tau[far]) + 0.2
