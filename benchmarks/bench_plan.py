@@ -194,7 +194,7 @@ def speed_map(cells: int, planner: PlannerConfig, robot: RobotProfile):
     return m, q[0], q[1]
 
 
-def bench_against(path: str, repeats: int) -> list[dict]:
+def bench_against(path: str, repeats: int, frontier_rule: str = "circle") -> list[dict]:
     """Iterations per second of this tree's ``plan_path`` and of the one in ``path``,
     interleaved run by run; in how many runs both grew the same tree (same parents, nodes to
     1e-12 m; a tie between two equally cheap parents can fall either way with the last bit of a
@@ -207,7 +207,9 @@ def bench_against(path: str, repeats: int) -> list[dict]:
     rows = []
     for cells in (50, 100):
         for tau_weight in (0.0, 2.0):
-            planner = PlannerConfig(iterations=1000, traversability_cost=tau_weight)
+            planner = PlannerConfig(
+                iterations=1000, traversability_cost=tau_weight, frontier_rule=frontier_rule
+            )
             m, start, goal = speed_map(cells, planner, robot)
             times: dict[str, list[float]] = {"this": [], "other": []}
             same, same_cost = 0, 0
@@ -262,6 +264,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="few repeats and maps")
     parser.add_argument("--against", metavar="FILE", help="another rrt_star.py to time against")
+    parser.add_argument(
+        "--frontier-rule",
+        choices=("circle", "square"),
+        default="circle",
+        help="this tree's frontier rule with --against (square: the rule of trees before #11)",
+    )
     args = parser.parse_args()
     repeats, maps = (3, 5) if args.quick else (9, 20)
     if args.against:
@@ -270,7 +278,7 @@ def main() -> None:
             f"{'map':>8} {'tau w':>6} {'this it/s':>10} {'other it/s':>11} {'ratio':>6} "
             "same tree  same cost"
         )
-        for row in bench_against(args.against, 3 * repeats):
+        for row in bench_against(args.against, 3 * repeats, args.frontier_rule):
             print(
                 f"{row['map']:>8} {row['tau_weight']:>6.1f} {row['this_ips']:>10.0f} "
                 f"{row['other_ips']:>11.0f} {row['ratio']:>6.2f} {row['same']:>9} "
