@@ -7,7 +7,7 @@ import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import typer
 import typer.core
@@ -138,3 +138,16 @@ def topic_option() -> Any:
     return typer.Option(
         None, "--topic", "-t", help="PointCloud2 topic (needed when a bag has several)."
     )
+
+
+WorkersOption = Annotated[
+    int | None,
+    typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),
+]
+BackendOption = Annotated[
+    str, typer.Option("--backend", help="local (a process pool) or ray (needs the ray extra).")
+]
+AddressOption = Annotated[
+    str | None,
+    typer.Option("--address", help="Ray cluster address (default: a local Ray for the run)."),
+]

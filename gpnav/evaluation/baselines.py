@@ -170,11 +170,10 @@ class PutnLikeMethod:
         out["traversability"] = np.where(
             np.isfinite(out["traversability"]), out["traversability"], 1.0
         )
-        return LocalMap(
-            geometry=local,
-            layers=out,
-            stamp_ns=scan.stamp_ns,
-            frame_index=scan.index,
+        return LocalMap.of_scan(
+            scan,
+            local,
+            out,
             pose=pose,
             hyperparameters={"method": "putn-like (re-implementation of the PUTN idea)"},
         )

@@ -122,6 +122,11 @@ def write_trials_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     """All rows, sorted by trial, FIRST_COLUMNS first."""
     rows = sorted(rows, key=lambda r: int(r["trial"]))
     keys = list(FIRST_COLUMNS) + [k for k in rows[0] if k not in FIRST_COLUMNS] if rows else []
+    write_csv(path, keys, rows)
+
+
+def write_csv(path: Path, keys: list[str], rows: list[dict[str, Any]]) -> None:
+    """``rows`` under the header ``keys`` (cells by ``format_cell``), written atomically."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
     writer.writeheader()

@@ -331,16 +331,6 @@ def run_sweep(
 
 def write_sweep_csv(path: Path, rows: list[dict[str, Any]], grid_keys: list[str]) -> None:
     """sweep.csv: the grid's keys, then ``SWEEP_COLUMNS``."""
-    import csv
-    import io
+    from gpnav.evaluation.runner import write_csv
 
-    from gpnav.atomic import write_text
-    from gpnav.evaluation.runner import format_cell
-
-    keys = [*grid_keys, *SWEEP_COLUMNS]
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
-    writer.writeheader()
-    for r in rows:
-        writer.writerow({k: format_cell(r.get(k, "")) for k in keys})
-    write_text(path, buf.getvalue())
+    write_csv(path, [*grid_keys, *SWEEP_COLUMNS], rows)

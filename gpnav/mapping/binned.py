@@ -207,11 +207,10 @@ class BinnedElevationMap:
         t2 = time.perf_counter()
         layers = grid_layers(elevation, geometry, self.cfg)
         t3 = time.perf_counter()
-        return LocalMap(
-            geometry=geometry,
-            layers=layers,
-            stamp_ns=scan.stamp_ns,
-            frame_index=scan.index,
+        return LocalMap.of_scan(
+            scan,
+            geometry,
+            layers,
             pose=pose,
             hyperparameters={"method": "binned", "statistic": statistic},
             config=to_dict(self.cfg),

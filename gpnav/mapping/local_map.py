@@ -54,6 +54,11 @@ class LocalMap(NamedLayers):
     config: dict[str, Any] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)  # seconds per map stage
 
+    @classmethod
+    def of_scan(cls, scan: Any, geometry: GridGeometry, layers: dict, **fields: Any) -> LocalMap:
+        """The map of ``scan`` (its stamp and index) with ``layers`` on ``geometry``."""
+        return cls(geometry, layers, stamp_ns=scan.stamp_ns, frame_index=scan.index, **fields)
+
     def save(self, path: str | Path) -> None:
         """Write atomically as ``.npz``."""
         pose = np.full(6, np.nan) if self.pose is None else np.asarray(self.pose, float)

@@ -118,24 +118,13 @@ def draw_environment_paths(
             ax.plot(x, y, "--", color=FAILED_COLOUR, lw=1.2, alpha=0.9, label=name)
             ax.plot(x[-1:], y[-1:], "x", color=FAILED_COLOUR, ms=7, mew=2)
     for i, (name, start, goal) in enumerate(tasks):
-        ax.plot(
-            *start,
-            "o",
-            color=START_COLOUR,
-            mec="k",
-            ms=9,
-            zorder=5,
-            label="start" if i == 0 else None,
-        )
-        ax.plot(
-            *goal,
-            "*",
-            color=GOAL_COLOUR,
-            mec="k",
-            ms=14,
-            zorder=5,
-            label="goal" if i == 0 else None,
-        )
+        for xy, marker, colour, size, tag in (
+            (start, "o", START_COLOUR, 9, "start"),
+            (goal, "*", GOAL_COLOUR, 14, "goal"),
+        ):
+            ax.plot(
+                *xy, marker, color=colour, mec="k", ms=size, zorder=5, label=tag if i == 0 else None
+            )
         for xy, tag in ((start, "start"), (goal, "goal")):
             ax.annotate(
                 f"{name} {tag}", xy, xytext=(5, 5), textcoords="offset points", fontsize=7, zorder=6

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console
+from gpnav_cli.common import AddressOption, BackendOption, WorkersOption, cli_errors, console
 
 
 @cli_errors
@@ -20,18 +20,9 @@ def sweep(
         Path | None,
         typer.Option("--out", help="Output folder (default reports/sweep-<file name>/)."),
     ] = None,
-    backend: Annotated[
-        str,
-        typer.Option("--backend", help="local (a process pool) or ray (needs the ray extra)."),
-    ] = "local",
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),
-    ] = None,
-    address: Annotated[
-        str | None,
-        typer.Option("--address", help="Ray cluster address (default: a local Ray for the run)."),
-    ] = None,
+    backend: BackendOption = "local",
+    workers: WorkersOption = None,
+    address: AddressOption = None,
 ) -> None:
     """Run every combination of the sweep's grid; a rerun finishes what is missing."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn

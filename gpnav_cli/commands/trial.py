@@ -8,7 +8,15 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, finite, parse_xy
+from gpnav_cli.common import (
+    AddressOption,
+    BackendOption,
+    WorkersOption,
+    cli_errors,
+    console,
+    finite,
+    parse_xy,
+)
 
 if TYPE_CHECKING:
     from gpnav.evaluation.backends import Backend
@@ -32,18 +40,9 @@ def trial(
             "each runs the same seeds into its own folder (suffix -<method>[-noisy]).",
         ),
     ] = "gp-rrt",
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),
-    ] = None,
-    backend: Annotated[
-        str,
-        typer.Option("--backend", help="local (a process pool) or ray (needs the ray extra)."),
-    ] = "local",
-    address: Annotated[
-        str | None,
-        typer.Option("--address", help="Ray cluster address (default: a local Ray for the run)."),
-    ] = None,
+    workers: WorkersOption = None,
+    backend: BackendOption = "local",
+    address: AddressOption = None,
     seed: Annotated[
         int, typer.Option("--seed", min=0, max=2**31, help="Base seed; trial i uses seed + i.")
     ] = 0,
