@@ -250,19 +250,11 @@ class SGPElevationMap:
     """The SGP elevation model of one sequence: ``fit(points)`` then ``predict(xy)``.
 
     Keep one instance across frames: each fit warm-starts from the previous frame's
-    hyperparameters (``cfg.warm_iterations`` Adam steps instead of ``cfg.iterations``).
+    hyperparameters (at most ``cfg.warm_iterations`` L-BFGS iterations, ``cfg.iterations`` cold).
     """
 
     def __init__(self, config: SGPConfig | None = None) -> None:
         self.config = config or SGPConfig()
-        if self.config.mean not in ("linear", "constant"):
-            raise ConfigError(
-                f"sgp.mean: unknown mean {self.config.mean!r} (known: linear, constant)"
-            )
-        if self.config.kernel not in KERNELS:
-            raise ConfigError(
-                f"sgp.kernel: unknown kernel {self.config.kernel!r} (known: {', '.join(KERNELS)})"
-            )
         self._model: SGPRModel | None = None
         self._mll: gpytorch.mlls.ExactMarginalLogLikelihood | None = None
         self._posterior: dict[str, torch.Tensor] | None = None

@@ -12,19 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from gpnav.config import TrialConfig
-from gpnav.errors import ConfigError
-
-MODES = ("gt", "noisy")
 
 
 class Localization:
     """Pose estimates (x, y, z, roll, pitch, yaw) from true poses, per ``TrialConfig``."""
 
     def __init__(self, cfg: TrialConfig, rng: np.random.Generator) -> None:
-        if cfg.localization not in MODES:
-            raise ConfigError(
-                f"trial.localization: unknown mode {cfg.localization!r} (known: {', '.join(MODES)})"
-            )
         self.cfg = cfg
         self.rng = rng
         self.drift = np.zeros(3)  # x, y, yaw offsets

@@ -149,9 +149,11 @@ def test_degenerate_clouds_give_finite_maps(kernel: str) -> None:
         assert np.all(np.isfinite(variance)) and np.all(variance >= 0.0)
 
 
-def test_unknown_kernel_is_a_config_error() -> None:
-    with pytest.raises(ConfigError, match="unknown kernel 'cubic'"):
-        SGPElevationMap(SGPConfig(kernel="cubic"))
+def test_unknown_kernel_is_a_config_error_at_load() -> None:
+    from gpnav.config import load_config
+
+    with pytest.raises(ConfigError, match="sgp.kernel: must be one of"):
+        load_config(overrides={"sgp": {"kernel": "cubic"}})
 
 
 def test_model_is_gpytorch_sgpr() -> None:
