@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from gpnav.config import LidarConfig
 from gpnav.evaluation.accuracy import true_elevation
@@ -25,6 +24,7 @@ from gpnav.mapping.fusion import cell_statistics
 from gpnav.mapping.local_map import LocalMap
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
+from gpnav.traversability.features import nearest_fill
 
 
 def scan_set(
@@ -61,12 +61,6 @@ def binned_mean(points: np.ndarray, geometry: GridGeometry) -> tuple[np.ndarray,
     return np.where(observed, mean_z, np.nan), observed
 
 
-def nearest_fill(binned: np.ndarray, observed: np.ndarray) -> np.ndarray:
-    """Every cell takes the binned mean of its nearest observed cell."""
-    _, (rows, cols) = ndimage.distance_transform_edt(~observed, return_indices=True)
-    return binned[rows, cols]
-
-
 @dataclass
 class FrameAccuracy:
     """RMSE (m) of the map, the binned mean and the nearest fill; the map's 2-sigma coverage."""
@@ -88,7 +82,7 @@ def frame_accuracy(
     g = local_map.geometry
     truth = true_elevation(local_map, terrain)
     binned, observed = binned_mean(points, g)
-    filled = nearest_fill(binned, observed)
+    filled = nearest_fill(binned)  # each cell: the binned mean of its nearest observed cell
     xs, ys = g.cell_centres()
     near = np.hypot(xs, ys) <= radius_m
     obs, unobs = near & observed, near & ~observed

@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from gpnav.atomic import write_json
-from gpnav.config import RobotProfile
 from gpnav.errors import InputError
 from gpnav.evaluation.accuracy import true_elevation
 from gpnav.grid import map_to_world_xy
@@ -39,8 +38,7 @@ def score_frame(local_map: LocalMap, terrain: Terrain) -> dict[str, float | int]
     on_terrain = terrain.inside(world[..., 0], world[..., 1])
     error = np.asarray(local_map["elevation"], float) - true_elevation(local_map, terrain)
     sigma = local_map.sigma
-    robot = local_map.config.get("robot", {}) if isinstance(local_map.config, dict) else {}
-    confident = on_terrain & (sigma <= float(robot.get("sigma_crit_m", RobotProfile.sigma_crit_m)))
+    confident = on_terrain & (sigma <= local_map.sigma_crit_m)
 
     def rmse(cells: np.ndarray) -> float:
         return float(np.sqrt(np.mean(error[cells] ** 2))) if cells.any() else math.nan

@@ -36,7 +36,6 @@ from typing import Any
 import numpy as np
 
 from gpnav.atomic import read_json_object
-from gpnav.config import RobotProfile
 from gpnav.errors import InputError, OutputError
 from gpnav.export import messages as M
 from gpnav.grid import GridGeometry
@@ -124,11 +123,6 @@ def _pose(value: Any, path: Path) -> np.ndarray | None:
     return pose
 
 
-def _sigma_crit(local_map: LocalMap) -> float:
-    robot = local_map.config.get("robot", {}) if isinstance(local_map.config, dict) else {}
-    return float(robot.get("sigma_crit_m", RobotProfile().sigma_crit_m))
-
-
 class _Exporter:
     """Turns folders into time-stamped messages (``Item``s)."""
 
@@ -184,7 +178,7 @@ class _Exporter:
 
     def frame(self, path: Path, topic: str, frames: _Frames) -> Iterator[Item]:
         m = LocalMap.load(path)
-        masked = m.sigma > _sigma_crit(m)
+        masked = m.sigma > m.sigma_crit_m
         occupancy = M.occupancy_values(m["traversability"], masked)
         yield from self.layers(topic, m.layers, m.geometry, occupancy, m.stamp_ns, frames.map)
         if m.pose is not None:

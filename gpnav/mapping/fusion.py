@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gpnav.grid import GridGeometry
-from gpnav.ingest.preprocess import levelling_rotation
+from gpnav.grid import GridGeometry, levelling_rotation
 
 _SHRINK_POINTS = 2.0  # the pooled spread counts as this many points in a cell's spread
 

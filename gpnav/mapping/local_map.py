@@ -54,6 +54,14 @@ class LocalMap(NamedLayers):
     config: dict[str, Any] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)  # seconds per map stage
 
+    @property
+    def sigma_crit_m(self) -> float:
+        """The uncertainty mask's threshold this map was made with (the default if unrecorded)."""
+        from gpnav.config import RobotProfile
+
+        robot = self.config.get("robot", {}) if isinstance(self.config, dict) else {}
+        return float(robot.get("sigma_crit_m", RobotProfile.sigma_crit_m))
+
     @classmethod
     def of_scan(cls, scan: Any, geometry: GridGeometry, layers: dict, **fields: Any) -> LocalMap:
         """The map of ``scan`` (its stamp and index) with ``layers`` on ``geometry``."""

@@ -102,17 +102,18 @@ def map_points(
     elevation = mean.reshape(shape)
     variance = variance.reshape(shape) + hyper.noise_m2  # the height of a cell, not the latent f
     gradient = gradient.reshape(*shape, 2)
-    observed = cell_statistics(points, geometry)[0] > 0
-    if sgp.fuse_cells:
-        elevation, variance, _ = fuse_cells(
-            elevation, variance, gradient, points, geometry, sgp.point_sigma_m
-        )
+    evidence = [(points, sgp.point_sigma_m)]
     if contact is not None:
+        evidence.append((contact, sgp.contact_sigma_m))
+    observed = np.zeros(geometry.shape, dtype=bool)
+    for cloud, sigma_m in evidence:  # the scan's points, then the wheel-contact plane
         if sgp.fuse_cells:
-            elevation, variance, _ = fuse_cells(
-                elevation, variance, gradient, contact, geometry, sgp.contact_sigma_m
+            elevation, variance, count = fuse_cells(
+                elevation, variance, gradient, cloud, geometry, sigma_m
             )
-        observed |= cell_statistics(contact, geometry)[0] > 0
+        else:
+            count = cell_statistics(cloud, geometry)[0]
+        observed |= count > 0
     slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
     drop = np.zeros(shape, dtype=bool)
@@ -204,7 +205,7 @@ def map_scan(
 def scan_sight_bound(scan: Scan, cfg: GpnavConfig) -> np.ndarray:
     """The sight-line bound (H x W) of one scan's returns and missing beams, levelled as
     ``preprocess`` levels them (``gpnav.traversability.negative_obstacles``)."""
-    from gpnav.ingest.preprocess import levelling_rotation
+    from gpnav.grid import levelling_rotation
 
     raw = np.asarray(scan.points, dtype=np.float64)
     raw = raw[np.isfinite(raw).all(axis=1)]

@@ -10,9 +10,10 @@ constant mean pulls the slope towards 0 at the rim of the data) or a constant c.
 approximation is Titsias' SGPR (``gpytorch.kernels.InducingPointKernel``) with m inducing
 inputs U taken from the data by farthest-point sampling.
 Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; RQ's alpha)
-maximise GPyTorch's collapsed marginal likelihood bound with Adam; a persistent model warm-starts
-each frame from the previous frame's values (a fresh optimiser each frame, so a frame's fit depends
-only on those values and its points), so a sequence needs few steps.
+maximise Titsias' collapsed bound (built from GPyTorch's kernel, mean and likelihood modules) by
+L-BFGS; a persistent model warm-starts each frame from the previous frame's values (a fresh
+optimiser each frame, so a frame's fit depends only on those values and its points), so a
+sequence needs few iterations.
 
 Prediction uses the same SGPR posterior in closed form (plain torch, float64), which is cheaper
 than GPyTorch's prediction path and also gives the analytic gradient of the mean::
@@ -256,7 +257,6 @@ class SGPElevationMap:
     def __init__(self, config: SGPConfig | None = None) -> None:
         self.config = config or SGPConfig()
         self._model: SGPRModel | None = None
-        self._mll: gpytorch.mlls.ExactMarginalLogLikelihood | None = None
         self._posterior: dict[str, torch.Tensor] | None = None
         self._data: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
         self.hyperparameters: Hyperparameters | None = None
@@ -353,8 +353,8 @@ class SGPElevationMap:
         self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, start: Hyperparameters, steps: int
     ) -> tuple[Hyperparameters, int]:
         """L-BFGS on the collapsed SGPR bound from ``start``, to convergence or ``steps``
-        iterations; the last finite iterate survives any failure. Returns (values, bound
-        evaluations)."""
+        iterations; on a failure or a non-finite result the start values survive. Returns
+        (values, bound evaluations)."""
         c = self.config
         model = self._model
         if model is None or model.covar_module.inducing_points.shape != u.shape:
