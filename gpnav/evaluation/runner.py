@@ -196,12 +196,11 @@ def run_trials(
 
     Trials already in ``out_dir`` are kept. ``progress(done, n)`` is called as trials finish.
     """
-    from gpnav.evaluation.methods import METHODS
+    from gpnav.evaluation.methods import check_method
 
     if n < 1:
         raise ConfigError(f"the number of trials must be at least 1, got {n}")
-    if method not in METHODS:
-        raise ConfigError(f"unknown method {method!r} (known: {', '.join(sorted(METHODS))})")
+    check_method(method)
     if (scenario.terrain is None) == (scenario.env is None):
         raise ConfigError("give exactly one of an environment name and a terrain")
     out_dir = Path(out_dir) if out_dir is not None else scenario.default_dir(method)

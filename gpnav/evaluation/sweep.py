@@ -149,7 +149,7 @@ def _int(path: Path, data: dict[str, Any], key: str, default: int | None, low: i
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; ``ConfigError`` (one line naming the file) on any problem."""
     from gpnav.config import read_config_file
-    from gpnav.evaluation.methods import METHODS
+    from gpnav.evaluation.methods import check_method
     from gpnav.simulation.environments import ENV_PRESETS
     from gpnav.simulation.environments import task as get_task
 
@@ -184,8 +184,7 @@ def load_sweep(path: str | Path) -> Sweep:
     envs = sorted({get_task(t).env for t in tasks}) if terrain is None else [None]
     methods = _list(path, data, "methods", ["gp-rrt"])
     for name in methods:
-        if name not in METHODS:
-            raise _fail(path, f"methods: unknown method {name!r} (known: {', '.join(METHODS)})")
+        check_method(name, f"{path}: methods")
     n = _int(path, data, "n", None, 1)
     seed = _int(path, data, "seed", 0, 0)
     localization = data.get("localization", "gt")

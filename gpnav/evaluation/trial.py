@@ -127,21 +127,19 @@ def run_trial(
     goal_xy: tuple[float, float],
     cfg: GpnavConfig,
     seed: int,
-    record_path: str | Path | None = None,
     method: str = "gp-rrt",
     keep_scans: bool = False,
 ) -> TrialResult:
     """Drive from ``start_xy`` to ``goal_xy`` (fixed frame, m) on ``terrain``; see the module doc.
 
-    With ``record_path`` the trial's scans (with attitude and estimated pose) are written there as
-    a ROS2 MCAP bag that ``gpnav map`` reads; ``keep_scans`` keeps them in the result without
-    writing them. The PyBullet world is this process's shared one
-    (``shared_world``): a worker's next trial on the same terrain keeps its heightfield.
+    ``keep_scans`` keeps the trial's scans (with attitude and estimated pose) in the result, for
+    ``record_scans`` to write as a ROS2 MCAP bag that ``gpnav map`` reads. The PyBullet world is
+    this process's shared one (``shared_world``): a worker's next trial on the same terrain keeps
+    its heightfield.
     """
     _check_point(terrain, start_xy, "start")
     _check_point(terrain, goal_xy, "goal")
-    record = keep_scans or record_path is not None
-    loop = _ClosedLoop(terrain, goal_xy, cfg, seed, method, record=record)
+    loop = _ClosedLoop(terrain, goal_xy, cfg, seed, method, record=keep_scans)
     loop.start(start_xy)
     try:
         while True:
@@ -156,10 +154,7 @@ def run_trial(
             loop.drive()
     finally:
         loop.world.remove_robot()
-    result = loop.result(reason)
-    if record_path is not None:
-        record_scans(record_path, result.scans)
-    return result
+    return loop.result(reason)
 
 
 class _ClosedLoop:

@@ -180,11 +180,19 @@ def check_segments(
     ``t``: the sample fractions; by default enough for the longest segment. End points outside
     the map are clamped to its extent.
     """
+    feasible, idx, length = _feasible_segments(grid, a, b, t)
+    return feasible, _segment_cost(grid, idx, length, tau_weight), idx
+
+
+def _feasible_segments(
+    grid: FootprintGrid, a: np.ndarray, b: np.ndarray, t: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``check_segments`` without the cost: feasibility, sampled cells and lengths (m)."""
     length = np.hypot(*(b - a).T)
     if t is None:
         t = _samples_for(float(length.max(initial=0.0)), grid.geometry.resolution_m)
     idx, worst = _segment_cells(grid, _to_cell_units(grid, a), _to_cell_units(grid, b), t)
-    return worst == 0, _segment_cost(grid, idx, length, tau_weight), idx
+    return worst == 0, idx, length
 
 
 class _Tree:
@@ -548,7 +556,7 @@ def select_subgoal(
 def _shortcut(grid: FootprintGrid, path: np.ndarray) -> np.ndarray:
     """Greedy shortcut over the footprint checks of ``grid``."""
     return shortcut(
-        path, lambda a, bs: check_segments(grid, np.broadcast_to(a, bs.shape), bs, 0.0)[0]
+        path, lambda a, bs: _feasible_segments(grid, np.broadcast_to(a, bs.shape), bs)[0]
     )
 
 
