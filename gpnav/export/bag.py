@@ -41,6 +41,7 @@ from gpnav.export import messages as M
 from gpnav.grid import GridGeometry
 from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.mosaic import Mosaic
+from gpnav.npzfile import load_npz
 
 NS_PER_S = 1_000_000_000
 Item = tuple[int, str, str, Any]  # (stamp_ns, topic, msgtype, message)
@@ -238,11 +239,7 @@ class _Exporter:
         return 0
 
     def trial(self, path: Path, topic: str, frames: _Frames, trial: int) -> Iterator[Item]:
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                data = {k: npz[k] for k in npz.files}
-        except Exception as exc:
-            raise InputError(f"unreadable trajectory ({type(exc).__name__})", path) from exc
+        data = load_npz(path)
         missing = [k for k in ("t", "x", "y", "z", "roll", "pitch", "yaw") if k not in data]
         if missing:
             raise InputError(f"not a gpnav trajectory (missing {', '.join(missing)})", path)

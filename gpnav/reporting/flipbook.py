@@ -7,11 +7,11 @@ the run. The GIF is written with Pillow and embedded in report.html like the PNG
 from __future__ import annotations
 
 import io
-import json
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from gpnav.atomic import read_json_object
 from gpnav.errors import InputError
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.writer import goal_to_map, plan_result_from_document
@@ -33,12 +33,9 @@ def read_plan_docs(run: MapRun) -> tuple[list[dict[str, Any]], list[str]]:
     docs, notes = [], []
     for path in run.plan_paths:
         try:
-            doc = json.loads(path.read_text())
-            if not isinstance(doc, dict):
-                raise ValueError("not a JSON object")
-            docs.append(doc)
-        except (OSError, ValueError) as exc:
-            notes.append(f"{run.path.name}: unreadable plan {path.name} ({type(exc).__name__})")
+            docs.append(read_json_object(path))
+        except InputError as exc:
+            notes.append(f"{run.path.name}: unreadable plan {path.name} ({exc})")
     return docs, notes
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from gpnav.atomic import read_json_object
 from gpnav.errors import InputError
 from gpnav.evaluation.runner import read_trials_csv
+from gpnav.npzfile import load_npz
 
 DEFAULT_METHOD = "gp-rrt"
 DEFAULT_LOCALIZATION = "gt"
@@ -64,11 +65,7 @@ class TrialRun:
         if path is None:
             return None
         if trial not in self._trajectories:
-            try:
-                with np.load(path, allow_pickle=False) as npz:
-                    self._trajectories[trial] = {k: npz[k] for k in npz.files}
-            except Exception as exc:
-                raise InputError(f"unreadable trajectory ({type(exc).__name__})", path) from exc
+            self._trajectories[trial] = load_npz(path)
         return self._trajectories[trial]
 
 
