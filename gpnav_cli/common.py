@@ -110,19 +110,28 @@ def finite(value: float | None) -> float | None:
 
 
 @contextmanager
-def progress_bar(description: str) -> Iterator[Callable[[int, int], None]]:
-    """A transient bar on stderr; yields the library's ``progress(done, total)`` callback."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+def progress_bar(
+    description: str, total: int | None = None, persistent: bool = False
+) -> Iterator[Callable[[int, int], None]]:
+    """A bar for long work; yields the library's ``progress(done, total)`` callback. Transient on
+    stderr with the time remaining; ``persistent``: kept on stdout with the time elapsed."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     with Progress(
         "[progress.description]{task.description}",
         BarColumn(),
         MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=err_console,
-        transient=True,
+        TimeElapsedColumn() if persistent else TimeRemainingColumn(),
+        console=console if persistent else err_console,
+        transient=not persistent,
     ) as bar:
-        task = bar.add_task(description, total=None)
+        task = bar.add_task(description, total=total)
         yield lambda done, total: bar.update(task, completed=done, total=total)
 
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -148,7 +149,7 @@ def _int(path: Path, data: dict[str, Any], key: str, default: int | None, low: i
 
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; ``ConfigError`` (one line naming the file) on any problem."""
-    from gpnav.config import read_config_file
+    from gpnav.config import LocalizationMode, read_config_file
     from gpnav.evaluation.methods import check_method
     from gpnav.simulation.environments import ENV_PRESETS
     from gpnav.simulation.environments import task as get_task
@@ -188,7 +189,7 @@ def load_sweep(path: str | Path) -> Sweep:
     n = _int(path, data, "n", None, 1)
     seed = _int(path, data, "seed", 0, 0)
     localization = data.get("localization", "gt")
-    if localization not in ("gt", "noisy"):
+    if localization not in typing.get_args(LocalizationMode):
         raise _fail(path, f"'localization' must be gt or noisy, got {localization!r}")
     grid_in = data.get("grid", {}) or {}
     if not isinstance(grid_in, dict):

@@ -65,11 +65,12 @@ from __future__ import annotations
 
 import math
 import time
+import typing
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from gpnav.config import PlannerConfig, RobotProfile
+from gpnav.config import FrontierRule, PlannerConfig, RobotProfile
 from gpnav.errors import ConfigError, InputError
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.footprint import FootprintGrid
@@ -266,7 +267,7 @@ class _Tree:
         return np.stack([self.x[chain], self.y[chain]], axis=1)
 
 
-FRONTIER_RULES = ("circle", "square")
+FRONTIER_RULES = typing.get_args(FrontierRule)
 
 
 class _FrontierRule:

@@ -8,7 +8,14 @@ from typing import Annotated
 
 import typer
 
-from gpnav_cli.common import AddressOption, BackendOption, WorkersOption, cli_errors, console
+from gpnav_cli.common import (
+    AddressOption,
+    BackendOption,
+    WorkersOption,
+    cli_errors,
+    console,
+    progress_bar,
+)
 
 
 @cli_errors
@@ -25,22 +32,15 @@ def sweep(
     address: AddressOption = None,
 ) -> None:
     """Run every combination of the sweep's grid; a rerun finishes what is missing."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
     from gpnav.evaluation.backends import make_backend
     from gpnav.evaluation.sweep import load_sweep, run_sweep
 
     plan = load_sweep(sweep_file)
     out_dir = out or Path("reports") / f"sweep-{sweep_file.stem}"
     combos = len(plan.combinations())
-    columns = ("{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    description = f"sweep {sweep_file.stem}: {combos} combinations"
     with make_backend(backend, workers, address) as pool:
-        with Progress(*columns, console=console, transient=False) as bar:
-            job = bar.add_task(f"sweep {sweep_file.stem}: {combos} combinations", total=None)
-
-            def progress(done: int, total: int) -> None:
-                bar.update(job, completed=done, total=total)
-
+        with progress_bar(description, persistent=True) as progress:
             result = run_sweep(plan, out_dir, pool, progress)
     console.print(
         f"{len(result.rows)} combinations ({result.kept} already complete), {result.ran} trials "

@@ -16,6 +16,7 @@ from gpnav_cli.common import (
     console,
     finite,
     parse_xy,
+    progress_bar,
 )
 
 if TYPE_CHECKING:
@@ -117,17 +118,10 @@ def trial(
 def _run_method(
     scenario: Scenario, method: str, out_dir: Path, n: int, seed: int, pool: Backend, record: bool
 ) -> None:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
     from gpnav.evaluation.runner import run_trials
 
-    columns = ("{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=console, transient=False) as bar:
-        job = bar.add_task(f"trials {scenario.where} {scenario.label} {method}", total=n)
-
-        def progress(done: int, total: int) -> None:
-            bar.update(job, completed=done, total=total)
-
+    description = f"trials {scenario.where} {scenario.label} {method}"
+    with progress_bar(description, n, persistent=True) as progress:
         run = run_trials(
             scenario, n, out_dir, seed, method, record=record, backend=pool, progress=progress
         )
