@@ -220,7 +220,6 @@ class _Tree:
         self.cost = np.empty(capacity)
         self.parent = np.full(capacity, -1, dtype=np.int64)
         self.frontier = np.zeros(capacity, dtype=bool)
-        self.extendable = np.ones(capacity, dtype=bool)  # not frontier: may be a parent
         self.children: dict[int, list[int]] = {}
         self.n = 0
         self.add(float(start_xy[0]), float(start_xy[1]), start_z, -1, 0.0, False)
@@ -237,7 +236,6 @@ class _Tree:
         if not frontier:
             self.q_near[i] = self.q[i]
         self.frontier[i] = frontier
-        self.extendable[i] = not frontier
         self.parent[i] = parent
         self.cost[i] = cost
         if parent >= 0:
@@ -408,7 +406,7 @@ class _Growth:
         rad = min(self.radius_max_m, self.gamma * math.sqrt(math.log(n + 1) / (n + 1)))
         near, feasible, seg = self._neighbourhood(nx, ny, w_new, i_near, rad)
         cost_near = tree.cost[near]
-        through = np.where(feasible & tree.extendable[near], cost_near + seg, np.inf)
+        through = np.where(feasible & ~tree.frontier[near], cost_near + seg, np.inf)
         jb = int(through.argmin())
         c_new = float(through[jb])
         is_frontier = self.rule.is_frontier(nx, ny, k)
