@@ -23,7 +23,9 @@ from gpnav.grid import GridGeometry
 from gpnav.npzfile import load_npz
 
 LAYERS = ("elevation", "variance", "slope", "flatness", "step_height", "traversability")
-OPTIONAL_LAYERS = ("negative_obstacle",)  # 1 where a drop the sensor cannot see into lies
+# negative_obstacle: 1 where a robot would have a wheel over a drop the sensor cannot see into;
+# drop: 1 on the drop itself (before that widening by the robot's reach)
+OPTIONAL_LAYERS = ("negative_obstacle", "drop")
 
 
 class NamedLayers:

@@ -28,6 +28,11 @@ class PointMemory:
         # negative obstacles are kept longer: a pit seen 5 m ahead is in the blind disc scans later
         self._drops: deque[np.ndarray] = deque(maxlen=DROP_SCANS if scans > 0 else 0)
 
+    @property
+    def drop_scans(self) -> int:
+        """How many frames' negative obstacles are remembered."""
+        return self._drops.maxlen or 0
+
     def __len__(self) -> int:
         return len(self._frames)
 

@@ -136,14 +136,16 @@ def map_points(
         elevation = np.where(lower, bound_m, elevation)
     if known_drops is not None:
         drop |= known_drops & ~observed
+    reach = drop
     if drop.any():  # a robot within half its diagonal (and a cell) of the edge has a wheel over
         reach_m = 0.5 * np.hypot(robot.length_m, robot.width_m) + geometry.resolution_m
         radius = int(np.ceil(reach_m / geometry.resolution_m))
         ry, rx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
-        drop = ndimage.binary_dilation(drop, structure=rx * rx + ry * ry <= radius * radius)
+        reach = ndimage.binary_dilation(drop, structure=rx * rx + ry * ry <= radius * radius)
     layers = traversability_layers(
-        elevation, slope, variance, geometry.resolution_m, cfg.robot, negative_obstacle=drop
+        elevation, slope, variance, geometry.resolution_m, cfg.robot, negative_obstacle=reach
     )
+    layers["drop"] = drop.astype(np.float64)  # before the widening: what the memory keeps
     t3 = time.perf_counter()
     return LocalMap(
         geometry=geometry,
@@ -155,7 +157,7 @@ def map_points(
             **hyper.to_dict(),
             **model.fit_info,
             "contact_points": 0 if contact is None else len(contact),
-            "negative_obstacle_cells": int(drop.sum()),
+            "negative_obstacle_cells": int(reach.sum()),
         },
         config=to_dict(cfg),
         timings_s={"fit": t1 - t0, "predict": t2 - t1, "traversability": t3 - t2},
@@ -196,7 +198,8 @@ def map_scan(
         known_drops=known,
     )
     if memory is not None and scan.pose is not None:
-        memory.remember_drops(local_map["negative_obstacle"] > 0, scan.pose, local_map.geometry)
+        # the drops themselves, not their widening: widened again next frame, they would grow
+        memory.remember_drops(local_map["drop"] > 0, scan.pose, local_map.geometry)
     local_map.timings_s["preprocess"] = t1 - t0
     local_map.timings_s["total"] = time.perf_counter() - t0
     return local_map
@@ -378,7 +381,8 @@ def _map_frames(run: _Run, source: Any, todo: list[int]) -> InputError | None:
     # exactly as an uninterrupted one; with a memory that starts a few frames earlier.
     first = max(selection.start, todo[0] - selection.step)
     if memory is not None:
-        first = max(selection.start, first - cfg.preprocess.memory_scans * selection.step)
+        reach = max(cfg.preprocess.memory_scans, memory.drop_scans)
+        first = max(selection.start, first - reach * selection.step)
     todo_set = set(todo)
     try:
         for scan in source.scans(range(first, todo[-1] + 1)):
@@ -443,8 +447,9 @@ def _replay(
     from gpnav.ingest.preprocess import preprocess
 
     existing = frame_path(out_dir, scan.index)
-    if existing.is_file():
-        model.warm_start(LocalMap.load(existing).hyperparameters)
+    previous = LocalMap.load(existing) if existing.is_file() else None
+    if previous is not None:
+        model.warm_start(previous.hyperparameters)
     else:  # it failed before, and a failed frame resets the warm start
         model.reset()
     if memory is not None and scan.pose is not None:
@@ -453,6 +458,8 @@ def _replay(
         except InputError:
             return
         memory.merge(points, scan.pose, grid_geometry(cfg))
+        if previous is not None and "drop" in previous.layers:
+            memory.remember_drops(previous["drop"] > 0, scan.pose, previous.geometry)
 
 
 def _describe(source: Any) -> dict[str, Any]:

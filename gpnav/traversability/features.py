@@ -122,8 +122,12 @@ def nearest_fill(elevation_m: np.ndarray) -> np.ndarray:
     return z[ri, ci]
 
 
-# The robot's fields that ``traversability_layers`` reads: all of a robot that shapes a map.
+# The robot's fields that the map step reads (``traversability_layers``, the standing start's
+# contact plane, the widening of drops by the robot's reach): all of a robot that shapes a map.
 MAP_ROBOT_KEYS = (
+    "sensor_height_m",
+    "length_m",
+    "width_m",
     "footprint_cells",
     "slope_crit_rad",
     "flatness_crit_rad",

@@ -78,3 +78,50 @@ def test_a_resumed_sequence_equals_an_uninterrupted_one(tmp_path: Path, make_sca
         a = LocalMap.load(frame_path(whole, index))
         b = LocalMap.load(frame_path(part, index))
         np.testing.assert_allclose(a["elevation"], b["elevation"], atol=1e-4)
+
+
+def _pit_terrain() -> Terrain:
+    """Gentle ground with one pit 3 m deep and 2 m across, 3.5 m ahead of the origin."""
+    g = GridGeometry.centred(30, 30, 0.05)
+    xs, ys = g.cell_centres()
+    z = 0.05 * np.sin(0.7 * xs) * np.cos(0.5 * ys)
+    return Terrain(np.where(np.hypot(xs - 3.5, ys) <= 1.0, z - 3.0, z), g, "one-pit")
+
+
+def test_remembered_drops_stay_the_size_they_were_seen(make_scan) -> None:
+    """A remembered drop is widened by the robot's reach once, not once a frame."""
+    terrain = _pit_terrain()
+    memory = PointMemory(3)
+    counts = []
+    for k in range(6):  # the robot stands still: every frame sees the same pit
+        local_map = map_scan(make_scan(terrain, 0.0, 0.0, index=k), CFG, memory=memory)
+        counts.append(int((local_map["negative_obstacle"] > 0).sum()))
+        assert local_map["drop"][local_map["negative_obstacle"] == 0].max(initial=0.0) == 0.0
+    assert counts[0] > 0
+    assert counts[-1] == counts[1]  # the second frame adds what the first remembered, no more
+
+
+def test_a_resumed_sequence_remembers_the_drops_it_replays(tmp_path: Path, make_scan) -> None:
+    folder = tmp_path / "scans"
+    folder.mkdir()
+    terrain = _pit_terrain()
+    for index in range(4):  # driving towards the pit: its cells fall into the blind disc
+        scan = make_scan(terrain, 0.6 * index, 0.0, index=index)
+        np.savez(
+            folder / f"scan_{index}.npz",
+            points=scan.points,
+            stamp_ns=np.int64(scan.stamp_ns),
+            roll=scan.roll,
+            pitch=scan.pitch,
+            yaw=scan.yaw,
+            position=scan.position,
+        )
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    map_input(folder, whole, CFG, figures=False)
+    map_input(folder, part, CFG, frames=slice(0, 3), figures=False)
+    map_input(folder, part, CFG, figures=False)
+    a = LocalMap.load(frame_path(whole, 3))
+    b = LocalMap.load(frame_path(part, 3))
+    assert a["negative_obstacle"].sum() > 0
+    np.testing.assert_array_equal(a["negative_obstacle"], b["negative_obstacle"])
+    np.testing.assert_array_equal(a["drop"], b["drop"])
