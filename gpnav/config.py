@@ -72,7 +72,7 @@ class SGPConfig:
     # L-BFGS (strong Wolfe) iterations on the collapsed bound: at most this many on a cold start,
     # and from the previous frame's values; the fit stops earlier at convergence (tolerances).
     iterations: int = 60
-    warm_iterations: int = 10
+    warm_iterations: int = 5
     tolerance_grad: float = 1e-3  # on the bound per point (nats)
     tolerance_change: float = 1e-7
     initial_lengthscale_m: float = 1.0

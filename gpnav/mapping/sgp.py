@@ -10,10 +10,12 @@ constant mean pulls the slope towards 0 at the rim of the data) or a constant c.
 approximation is Titsias' SGPR (``gpytorch.kernels.InducingPointKernel``) with m inducing
 inputs U taken from the data by farthest-point sampling.
 Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; RQ's alpha)
-maximise Titsias' collapsed bound (built from GPyTorch's kernel, mean and likelihood modules) by
-L-BFGS; a persistent model warm-starts each frame from the previous frame's values (a fresh
-optimiser each frame, so a frame's fit depends only on those values and its points), so a
-sequence needs few iterations.
+live in GPyTorch's kernel, mean and likelihood modules (with their constraints) and maximise
+Titsias' collapsed bound by L-BFGS; the bound and its gradient are computed in closed form
+(``_CollapsedBound``: 1.5x faster a fit than autograd through the Cholesky factors, measured in
+benchmarks/RESULTS.md). A persistent model warm-starts each frame from the previous frame's
+values (a fresh optimiser each frame, so a frame's fit depends only on those values and its
+points), so a sequence needs few iterations.
 
 Prediction uses the same SGPR posterior in closed form (plain torch, float64), which is cheaper
 than GPyTorch's prediction path and also gives the analytic gradient of the mean::
@@ -21,9 +23,9 @@ than GPyTorch's prediction path and also gives the analytic gradient of the mean
     Kuu (m, m) = k(U, U) + jitter * s * I,   L = chol(Kuu)
     A   (m, n) = L^-1 k(U, X) / sigma_n,     B = I + A A^T,   LB = chol(B)
     v   (m,)   = LB^-1 A (z - m(X)) / sigma_n,  w (m,) = L^-T LB^-T v
-    T1  (m, q) = L^-1 k(U, X*),              T2 (m, q) = LB^-1 T1
+    C   (m, m) = L^-T (I - B^-1) L^-1  (= Kuu^-1 - (Kuu + Kuf Kfu / sigma_n^2)^-1)
     mean (q,)  = m(X*) + k(X*, U) w
-    var  (q,)  = k(x*, x*) - sum(T1^2, 0) + sum(T2^2, 0)      (latent f, no noise)
+    var  (q,)  = k(x*, x*) - diag(k(X*, U) C k(U, X*))           (latent f, no noise)
     grad (q,2) = g + sum_j w_j dk(x*, u_j)/dx*
 
 This is GPyTorch's SGPR predictive distribution (with its default diagonal correction); far
@@ -133,6 +135,127 @@ def _sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return d2.clamp_min_(0.0)
 
 
+def _alpha_derivative(d2: torch.Tensor, g: torch.Tensor, alpha: float) -> torch.Tensor:
+    """dg/d(alpha) of the unit RQ kernel g = (1 + d2 / (2 alpha))^-alpha."""
+    base = 1.0 + d2 / (2.0 * alpha)
+    return g * (d2 / (2.0 * alpha * base) - torch.log(base))
+
+
+class _CollapsedBound(torch.autograd.Function):
+    """Titsias' collapsed bound F (see ``SGPRModel.collapsed_bound``) with its gradient in
+    closed form: O(n m^2) matrix products and no graph through the Cholesky factors (autograd's
+    backward through them measured 6x the cost of the bound itself).
+
+    With K = Kuu, P = Kuf, M = sn^2 K + P P^T, alpha = M^-1 P r and S = Qff + sn^2 I::
+
+        dF/dK   = 1/2 L^-T (I - B^-1 - A A^T) L^-1 - 1/2 alpha alpha^T
+        dF/dP   = L^-T (A - B^-1 A) / sn + alpha (r - P^T alpha)^T / sn^2
+        dF/dsn2 = -(n - m) / (2 sn^2) - tr(B^-1) / (2 sn^2) + (r.r - r.P^T alpha) / (2 sn^4)
+                  - |L^T alpha|^2 / (2 sn^2) + (n s - sn^2 sum A^2) / (2 sn^4)
+        dF/dr   = -S^-1 r = -(r - P^T alpha) / sn^2
+
+    and the kernel hyperparameters through dK and dP (both s g(d2 / l^2), elementwise), plus
+    dF/ds's direct -n / (2 sn^2) from the trace term.
+    """
+
+    @staticmethod
+    def forward(  # type: ignore[override]
+        ctx: torch.autograd.function.FunctionCtx,
+        residual: torch.Tensor,
+        lengthscale: torch.Tensor,
+        outputscale: torch.Tensor,
+        noise: torch.Tensor,
+        alpha: torch.Tensor,
+        sq_dist_uu: torch.Tensor,
+        sq_dist_uf: torch.Tensor,
+        kernel: str,
+        jitter: float,
+    ) -> torch.Tensor:
+        ell, s, sn2 = float(lengthscale), float(outputscale), float(noise)
+        a_rq = float(alpha) if kernel == "rq" else None
+        n, m = len(residual), len(sq_dist_uu)
+        sn = math.sqrt(sn2)
+        eye = torch.eye(m, dtype=residual.dtype)
+        d_uu = sq_dist_uu / ell**2
+        d_uf = sq_dist_uf / ell**2
+        g_uu, dg_uu = _profile(kernel, d_uu, a_rq)
+        g_uf, dg_uf = _profile(kernel, d_uf, a_rq)
+        kuu = s * (g_uu + jitter * eye)
+        kuf = s * g_uf
+        lu = torch.linalg.cholesky(kuu)
+        lu_inv = torch.linalg.solve_triangular(lu, eye, upper=False)
+        a = (lu_inv @ kuf) / sn
+        aat = a @ a.T
+        lb = torch.linalg.cholesky(eye + aat)
+        lb_inv = torch.linalg.solve_triangular(lb, eye, upper=False)
+        ar = a @ residual
+        c = (lb_inv @ ar) / sn
+        rr = residual @ residual
+        a2 = aat.diagonal().sum()
+        bound = (
+            -0.5 * n * math.log(2.0 * math.pi)
+            - 0.5 * n * math.log(sn2)
+            - lb.diagonal().log().sum()
+            - 0.5 * rr / sn2
+            + 0.5 * (c @ c)
+            - 0.5 * (n * s - sn2 * a2) / sn2
+        )
+        ctx.kernel, ctx.a_rq, ctx.sizes = kernel, a_rq, (n, m, ell, s, sn2)
+        ctx.save_for_backward(
+            residual, d_uu, d_uf, g_uu, dg_uu, g_uf, dg_uf, kuu, kuf, lu_inv, a, aat, lb_inv, ar, rr
+        )
+        return bound
+
+    @staticmethod
+    def backward(  # type: ignore[override]
+        ctx: torch.autograd.function.FunctionCtx, grad: torch.Tensor
+    ) -> tuple[torch.Tensor | None, ...]:
+        residual, d_uu, d_uf, g_uu, dg_uu, g_uf, dg_uf, kuu, kuf = ctx.saved_tensors[:9]
+        lu_inv, a, aat, lb_inv, ar, rr = ctx.saved_tensors[9:]
+        n, m, ell, s, sn2 = ctx.sizes
+        sn = math.sqrt(sn2)
+        eye = torch.eye(m, dtype=a.dtype)
+        b_inv = lb_inv.T @ lb_inv
+        alpha = lu_inv.T @ (b_inv @ ar) / sn  # M^-1 P r
+        s_inv_r = (residual - kuf.T @ alpha) / sn2  # S^-1 r
+        g_k = 0.5 * lu_inv.T @ (eye - b_inv - aat) @ lu_inv - 0.5 * torch.outer(alpha, alpha)
+        # L^-T (A - B^-1 A) / sn with one m x n product
+        g_p = ((lu_inv.T @ (eye - b_inv)) / sn) @ a + torch.outer(alpha, s_inv_r)
+        a2 = aat.diagonal().sum()
+        d_noise = (
+            -0.5 * (n - m) / sn2
+            - 0.5 * b_inv.diagonal().sum() / sn2
+            + 0.5 * (rr - (kuf @ residual) @ alpha) / sn2**2
+            - 0.5 * (alpha @ kuu @ alpha) / sn2
+            + 0.5 * (n * s - sn2 * a2) / sn2**2
+        )
+        d_scale = -0.5 * n / sn2 + ((g_k * kuu).sum() + (g_p * kuf).sum()) / s
+        # dK/dl = s g'(d2) * (-2 d2 / l), the jitter does not depend on l
+        d_length = -2.0 * s / ell * ((g_k * dg_uu * d_uu).sum() + (g_p * dg_uf * d_uf).sum())
+        d_alpha = None
+        if ctx.kernel == "rq":
+            a_rq = ctx.a_rq
+            d_alpha = (
+                grad
+                * s
+                * (
+                    (g_k * _alpha_derivative(d_uu, g_uu, a_rq)).sum()
+                    + (g_p * _alpha_derivative(d_uf, g_uf, a_rq)).sum()
+                )
+            )
+        return (
+            -grad * s_inv_r,
+            grad * d_length,
+            grad * d_scale,
+            grad * d_noise,
+            d_alpha,
+            None,
+            None,
+            None,
+            None,
+        )
+
+
 def _base_kernel(cfg: SGPConfig) -> gpytorch.kernels.Kernel:
     lengthscale = Interval(cfg.min_lengthscale_m, _MAX_LENGTHSCALE_M)
     if cfg.kernel == "se":
@@ -175,7 +298,13 @@ class SGPRModel(gpytorch.models.ExactGP):
             self.mean_module(inputs), self.covar_module(inputs)
         )
 
-    def collapsed_bound(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    def collapsed_bound(
+        self,
+        x: torch.Tensor,
+        y: torch.Tensor,
+        u: torch.Tensor,
+        sq_dists: tuple[torch.Tensor, torch.Tensor] | None = None,
+    ) -> torch.Tensor:
         """Titsias' collapsed evidence lower bound F (nats) of heights y (n,) at x (n, 2), with
         inducing inputs u (m, 2), from GPyTorch's kernel, mean and likelihood modules::
 
@@ -184,28 +313,23 @@ class SGPRModel(gpytorch.models.ExactGP):
         in O(n m^2) with A = L^-1 Kuf / sn (L = chol Kuu), B = I + A A^T = LB LB^T and
         c = LB^-1 A r / sn: log|Qff + sn^2 I| = n log sn^2 + 2 sum log diag LB,
         r^T (Qff + sn^2 I)^-1 r = (r.r - c.c) / sn^2, tr Qff = sn^2 sum A^2. The same objective
-        as GPyTorch's SGPR marginal log likelihood (times n), without its dense n x n path.
+        as GPyTorch's SGPR marginal log likelihood (times n), without its dense n x n path, and
+        its gradient in closed form (``_CollapsedBound``). ``sq_dists`` (|u - u'|^2, |u - x|^2)
+        may be given once for the many evaluations of one fit.
         """
-        s = self.scaled.outputscale
-        noise = self.likelihood.noise.squeeze()
-        eye = torch.eye(len(u), dtype=x.dtype)
-        base = self.scaled.base_kernel  # its dense forward: no lazy tensors on this hot path
-        kuu = s * base.forward(u, u) + (self.cfg.jitter * s) * eye
-        kuf = s * base.forward(u, x)
-        lu = torch.linalg.cholesky(kuu)
-        sn = noise.sqrt()
-        a = torch.linalg.solve_triangular(lu, kuf, upper=False) / sn
-        lb = torch.linalg.cholesky(eye + a @ a.T)
-        r = y - self.mean_module(x)
-        c = torch.linalg.solve_triangular(lb, (a @ r)[:, None], upper=False)[:, 0] / sn
-        n = len(y)
-        return (
-            -0.5 * n * math.log(2.0 * math.pi)
-            - 0.5 * n * noise.log()
-            - lb.diagonal().log().sum()
-            - 0.5 * (r @ r) / noise
-            + 0.5 * (c @ c)
-            - 0.5 * (n * s - noise * (a * a).sum()) / noise
+        if sq_dists is None:
+            sq_dists = (_sq_dist(u, u), _sq_dist(u, x))
+        base = self.scaled.base_kernel
+        alpha = base.alpha.squeeze() if self.cfg.kernel == "rq" else torch.ones((), dtype=x.dtype)
+        return _CollapsedBound.apply(
+            y - self.mean_module(x),
+            base.lengthscale.squeeze(),
+            self.scaled.outputscale.squeeze(),
+            self.likelihood.noise.squeeze(),
+            alpha,
+            *sq_dists,
+            self.cfg.kernel,
+            self.cfg.jitter,
         )
 
     def hyperparameters(self) -> Hyperparameters:
@@ -375,12 +499,13 @@ class SGPElevationMap:
             line_search_fn="strong_wolfe",
         )
         evaluations = 0
+        sq_dists = (_sq_dist(u, u), _sq_dist(u, x))
 
         def closure() -> torch.Tensor:
             nonlocal evaluations
             evaluations += 1
             optimizer.zero_grad()
-            loss = -model.collapsed_bound(x, y, u) / len(y)
+            loss = -model.collapsed_bound(x, y, u, sq_dists) / len(y)
             if torch.isfinite(loss):
                 loss.backward()
             return loss
@@ -438,7 +563,11 @@ class SGPElevationMap:
         )[:, 0]
         if not bool(torch.isfinite(w).all()):
             return None
-        return {"u": u, "lu": lu, "lb": lb, "w": w}
+        # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1
+        lu_inv = torch.linalg.solve_triangular(lu, eye, upper=False)
+        lb_inv = torch.linalg.solve_triangular(lb, eye, upper=False)
+        c = lu_inv.T @ (eye - lb_inv.T @ lb_inv) @ lu_inv
+        return {"u": u, "c": 0.5 * (c + c.T), "w": w}
 
     def _k(self, a: torch.Tensor, b: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
         d2 = _sq_dist(a, b) / h.lengthscale_m**2
@@ -460,12 +589,8 @@ class SGPElevationMap:
             d2 = _sq_dist(xs, p["u"]) / h.lengthscale_m**2
             g, dg = _profile(self.config.kernel, d2, h.alpha)
             ksu = h.outputscale_m2 * g  # (q, m)
-            t1 = torch.linalg.solve_triangular(p["lu"], ksu.T, upper=False)
-            t2 = torch.linalg.solve_triangular(p["lb"], t1, upper=False)
             means.append(_mean_function(xs, h) + ksu @ p["w"])
-            variances.append(
-                (h.outputscale_m2 - (t1 * t1).sum(0) + (t2 * t2).sum(0)).clamp_min(0.0)
-            )
+            variances.append((h.outputscale_m2 - ((ksu @ p["c"]) * ksu).sum(1)).clamp_min(0.0))
             # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
             gw = (2.0 * h.outputscale_m2 / h.lengthscale_m**2) * dg * p["w"][None, :]
             mean_gradient = torch.tensor([h.mean_dzdx, h.mean_dzdy], dtype=torch.float64)

@@ -34,8 +34,9 @@ _NEAR_FACTOR = 2.5  # returns within this many minimum ranges: something may hid
 
 
 def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np.ndarray:
-    """Unit directions (k, 3), sensor frame, of (ring, 2-deg azimuth) bins with no return; empty
-    when the returns do not follow the ring pattern of ``lidar``."""
+    """Unit directions (k, 3), sensor frame, of (ring, 2-deg azimuth) bins with no return, one
+    for each bound sector (``SECTORS``) of the bin; empty when the returns do not follow the ring
+    pattern of ``lidar``."""
     pts = np.asarray(sensor_points, dtype=np.float64)
     if len(pts) == 0 or lidar.beams < 2:
         return np.empty((0, 3))
@@ -63,8 +64,13 @@ def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np
     empty = ~seen
     run = empty & np.roll(empty, 1, axis=1) & np.roll(empty, -1, axis=1)
     rings, bins = np.nonzero(run & ~close[None, :])
+    # one direction per bound sector of the bin: a bin spans several sectors, and a sector
+    # without its own ray would have no bound (NaN) over a pit that swallowed the beam
+    per_bin = max(SECTORS // _NO_RETURN_AZIMUTHS, 1)
+    rings = np.repeat(rings, per_bin)
+    offsets = np.tile((np.arange(per_bin) + 0.5) / per_bin, len(bins))
     el = -half + rings * spacing
-    az = -np.pi + (bins + 0.5) * (2 * np.pi / _NO_RETURN_AZIMUTHS)
+    az = -np.pi + (np.repeat(bins, per_bin) + offsets) * (2 * np.pi / _NO_RETURN_AZIMUTHS)
     return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=1)
 
 
