@@ -162,3 +162,44 @@ def test_model_is_gpytorch_sgpr() -> None:
     assert isinstance(model._model, SGPRModel)
     assert isinstance(model._model.covar_module, gpytorch.kernels.InducingPointKernel)
     assert isinstance(model._model.scaled.base_kernel, gpytorch.kernels.MaternKernel)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
+    """The bound's closed-form gradient against autograd through GPyTorch's own kernel forward
+    and a plain Cholesky evaluation of the same bound, for every learned parameter."""
+    import math
+
+    points = _bumpy_points(300)
+    x, y = torch.from_numpy(points[:, :2]), torch.from_numpy(points[:, 2])
+    u = x[:30].clone()
+    cfg = _config(kernel)
+    model = SGPRModel(x, y, u, cfg)
+    params = [p for p in model.parameters() if p.requires_grad]
+    model.collapsed_bound(x, y, u).backward()
+    closed = [p.grad.clone() for p in params]
+    model.zero_grad()
+
+    s, noise = model.scaled.outputscale, model.likelihood.noise.squeeze()
+    base = model.scaled.base_kernel
+    eye = torch.eye(len(u), dtype=x.dtype)
+    lu = torch.linalg.cholesky(s * base.forward(u, u) + cfg.jitter * s * eye)
+    a = torch.linalg.solve_triangular(lu, s * base.forward(u, x), upper=False) / noise.sqrt()
+    lb = torch.linalg.cholesky(eye + a @ a.T)
+    r = y - model.mean_module(x)
+    c = torch.linalg.solve_triangular(lb, (a @ r)[:, None], upper=False)[:, 0] / noise.sqrt()
+    n = len(y)
+    reference = (
+        -0.5 * n * math.log(2 * math.pi)
+        - 0.5 * n * noise.log()
+        - lb.diagonal().log().sum()
+        - 0.5 * (r @ r) / noise
+        + 0.5 * (c @ c)
+        - 0.5 * (n * s - noise * (a * a).sum()) / noise
+    )
+    reference.backward()
+    with torch.no_grad():
+        bound = float(model.collapsed_bound(x, y, u))
+    assert bound == pytest.approx(float(reference.detach()), rel=1e-9)
+    for mine, theirs in zip(closed, (p.grad for p in params), strict=True):
+        torch.testing.assert_close(mine, theirs, rtol=1e-6, atol=1e-8)
