@@ -9,12 +9,14 @@ preprocessed points:
   training points (learned), 50 Adam steps at lr 0.1, float32, prediction with ``model.eval()``.
 
 RMSE is over the cells that hold a point. Run:  python benchmarks/bench_map.py [--frames N]
+(``--gradient``: the collapsed bound's closed-form gradient against autograd).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from functools import partial
 
 import gpytorch
 import numpy as np
@@ -135,6 +137,54 @@ def accuracy(frames: int) -> None:
             )
 
 
+def autograd_bound(model, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """The same collapsed bound, evaluated with plain torch ops for autograd to differentiate
+    (through the Cholesky factors): the reference the closed-form gradient replaces."""
+    s, noise = model.scaled.outputscale, model.likelihood.noise.squeeze()
+    base = model.scaled.base_kernel
+    eye = torch.eye(len(u), dtype=x.dtype)
+    lu = torch.linalg.cholesky(s * base.forward(u, u) + model.cfg.jitter * s * eye)
+    a = torch.linalg.solve_triangular(lu, s * base.forward(u, x), upper=False) / noise.sqrt()
+    lb = torch.linalg.cholesky(eye + a @ a.T)
+    r = y - model.mean_module(x)
+    c = torch.linalg.solve_triangular(lb, (a @ r)[:, None], upper=False)[:, 0] / noise.sqrt()
+    n = len(y)
+    return (
+        -0.5 * n * np.log(2 * np.pi)
+        - 0.5 * n * noise.log()
+        - lb.diagonal().log().sum()
+        - 0.5 * (r @ r) / noise
+        + 0.5 * (c @ c)
+        - 0.5 * (n * s - noise * (a * a).sum()) / noise
+    )
+
+
+def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
+    """Bound + gradient per evaluation: closed form against autograd, at the frames' fitted
+    hyperparameters, for 100 and 300 inducing points."""
+    from gpnav.mapping.sgp import SGPRModel
+
+    print("\nbound + gradient, ms per evaluation (median): closed form / autograd")
+    for inducing in (100, 300):
+        sgp = merge(cfg.sgp, {"inducing_points": inducing})
+        model = SGPElevationMap(sgp)
+        closed, auto = [], []
+        for scan in scans:
+            model.fit(preprocess(scan, cfg.preprocess, cfg.grid))
+            x, y, u = model._data
+            gp = SGPRModel(x, y, u, sgp)
+            gp.set_hyperparameters(model.hyperparameters)
+            variants = ((closed, gp.collapsed_bound), (auto, partial(autograd_bound, gp)))
+            for times, bound in variants:
+                for _ in range(repeats):
+                    gp.zero_grad()
+                    t0 = time.perf_counter()
+                    bound(x, y, u).backward()
+                    times.append(time.perf_counter() - t0)
+        c, a = np.median(closed) * 1e3, np.median(auto) * 1e3
+        print(f"  {inducing} inducing, {len(x)} points: {c:.2f} / {a:.2f}  ({a / c:.2f}x)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=8)
@@ -142,6 +192,9 @@ def main() -> None:
     parser.add_argument("--sweep", action="store_true", help="also sweep inducing points / voxel")
     parser.add_argument(
         "--accuracy", action="store_true", help="also: accuracy and coverage on rugged terrains"
+    )
+    parser.add_argument(
+        "--gradient", action="store_true", help="also: closed-form vs autograd bound gradient"
     )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -194,6 +247,9 @@ def main() -> None:
 
     if args.accuracy:
         accuracy(args.frames)
+
+    if args.gradient:
+        gradient_timing(scans[1:], cfg)
 
     if args.sweep:
         print("\nsweep (warm frames): inducing, voxel -> median total ms, RMSE m")

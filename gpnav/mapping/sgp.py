@@ -12,8 +12,8 @@ inputs U taken from the data by farthest-point sampling.
 Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; RQ's alpha)
 live in GPyTorch's kernel, mean and likelihood modules (with their constraints) and maximise
 Titsias' collapsed bound by L-BFGS; the bound and its gradient are computed in closed form
-(``_CollapsedBound``: 1.5x faster a fit than autograd through the Cholesky factors, measured in
-benchmarks/RESULTS.md). A persistent model warm-starts each frame from the previous frame's
+(``_CollapsedBound``: 1.4-1.6x faster an evaluation than autograd through the Cholesky factors,
+``benchmarks/bench_map.py --gradient``). A persistent model warm-starts each frame from the previous frame's
 values (a fresh optimiser each frame, so a frame's fit depends only on those values and its
 points), so a sequence needs few iterations.
 
@@ -143,8 +143,7 @@ def _alpha_derivative(d2: torch.Tensor, g: torch.Tensor, alpha: float) -> torch.
 
 class _CollapsedBound(torch.autograd.Function):
     """Titsias' collapsed bound F (see ``SGPRModel.collapsed_bound``) with its gradient in
-    closed form: O(n m^2) matrix products and no graph through the Cholesky factors (autograd's
-    backward through them measured 6x the cost of the bound itself).
+    closed form: O(n m^2) matrix products and no graph through the Cholesky factors.
 
     With K = Kuu, P = Kuf, M = sn^2 K + P P^T, alpha = M^-1 P r and S = Qff + sn^2 I::
 
