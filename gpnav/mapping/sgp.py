@@ -13,9 +13,9 @@ Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; 
 live in GPyTorch's kernel, mean and likelihood modules (with their constraints) and maximise
 Titsias' collapsed bound by L-BFGS; the bound and its gradient are computed in closed form
 (``_CollapsedBound``: 1.4-1.6x faster an evaluation than autograd through the Cholesky factors,
-``benchmarks/bench_map.py --gradient``). A persistent model warm-starts each frame from the previous frame's
-values (a fresh optimiser each frame, so a frame's fit depends only on those values and its
-points), so a sequence needs few iterations.
+``benchmarks/bench_map.py --gradient``). A persistent model warm-starts each frame from the
+previous frame's values (a fresh optimiser each frame, so a frame's fit depends only on those
+values and its points), so a sequence needs few iterations.
 
 Prediction uses the same SGPR posterior in closed form (plain torch, float64), which is cheaper
 than GPyTorch's prediction path and also gives the analytic gradient of the mean::
