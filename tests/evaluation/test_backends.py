@@ -72,3 +72,35 @@ def test_ray_backend_without_ray_is_one_line(tmp_path, monkeypatch):
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and "pip install" in lines[0] and "ray" in lines[0], result.output
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_a_local_worker_that_dies_loses_only_its_trials(local_run, tmp_path):
+    """SIGKILL one pool process while the trials are in flight: they run again in a fresh pool
+    and the rows equal one process's."""
+    import multiprocessing
+    import os
+    import signal
+    import threading
+    import time
+
+    killed: list[int] = []
+
+    def kill_first_worker() -> None:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not killed:
+            workers = [p for p in multiprocessing.active_children() if p.pid]
+            if workers:
+                os.kill(workers[0].pid, signal.SIGKILL)
+                killed.append(workers[0].pid)
+            time.sleep(0.05)
+
+    out = tmp_path / "killed"
+    thread = threading.Thread(target=kill_first_worker)
+    with LocalBackend(2) as pool:
+        thread.start()
+        run = run_trials(_scenario(), 2, out, seed=11, backend=pool)
+    thread.join()
+    assert killed and run.ran == [0, 1]
+    assert _simulated(read_trials_csv(out / "trials.csv")) == _simulated(
+        read_trials_csv(local_run / "trials.csv")
+    )
