@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from functools import partial
 
 import gpytorch
 import numpy as np
@@ -137,28 +136,6 @@ def accuracy(frames: int) -> None:
             )
 
 
-def autograd_bound(model, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-    """The same collapsed bound, evaluated with plain torch ops for autograd to differentiate
-    (through the Cholesky factors): the reference the closed-form gradient replaces."""
-    s, noise = model.scaled.outputscale, model.likelihood.noise.squeeze()
-    base = model.scaled.base_kernel
-    eye = torch.eye(len(u), dtype=x.dtype)
-    lu = torch.linalg.cholesky(s * base.forward(u, u) + model.cfg.jitter * s * eye)
-    a = torch.linalg.solve_triangular(lu, s * base.forward(u, x), upper=False) / noise.sqrt()
-    lb = torch.linalg.cholesky(eye + a @ a.T)
-    r = y - model.mean_module(x)
-    c = torch.linalg.solve_triangular(lb, (a @ r)[:, None], upper=False)[:, 0] / noise.sqrt()
-    n = len(y)
-    return (
-        -0.5 * n * np.log(2 * np.pi)
-        - 0.5 * n * noise.log()
-        - lb.diagonal().log().sum()
-        - 0.5 * (r @ r) / noise
-        + 0.5 * (c @ c)
-        - 0.5 * (n * s - noise * (a * a).sum()) / noise
-    )
-
-
 def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
     """Bound + gradient per evaluation: closed form against autograd, at the frames' fitted
     hyperparameters, for 100 and 300 inducing points."""
@@ -174,7 +151,7 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
             x, y, u = model._data
             gp = SGPRModel(x, y, u, sgp)
             gp.set_hyperparameters(model.hyperparameters)
-            variants = ((closed, gp.collapsed_bound), (auto, partial(autograd_bound, gp)))
+            variants = ((closed, gp.collapsed_bound), (auto, gp.autograd_bound))
             for times, bound in variants:
                 for _ in range(repeats):
                     gp.zero_grad()

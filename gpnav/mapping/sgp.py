@@ -331,6 +331,28 @@ class SGPRModel(gpytorch.models.ExactGP):
             self.cfg.jitter,
         )
 
+    def autograd_bound(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The same bound from GPyTorch's kernel forward and plain torch ops, for autograd to
+        differentiate through the Cholesky factors: the reference the closed form is checked
+        (tests) and timed (``benchmarks/bench_map.py --gradient``) against."""
+        s, noise = self.scaled.outputscale, self.likelihood.noise.squeeze()
+        base = self.scaled.base_kernel
+        eye = torch.eye(len(u), dtype=x.dtype)
+        lu = torch.linalg.cholesky(s * base.forward(u, u) + self.cfg.jitter * s * eye)
+        a = torch.linalg.solve_triangular(lu, s * base.forward(u, x), upper=False) / noise.sqrt()
+        lb = torch.linalg.cholesky(eye + a @ a.T)
+        r = y - self.mean_module(x)
+        c = torch.linalg.solve_triangular(lb, (a @ r)[:, None], upper=False)[:, 0] / noise.sqrt()
+        n = len(y)
+        return (
+            -0.5 * n * math.log(2.0 * math.pi)
+            - 0.5 * n * noise.log()
+            - lb.diagonal().log().sum()
+            - 0.5 * (r @ r) / noise
+            + 0.5 * (c @ c)
+            - 0.5 * (n * s - noise * (a * a).sum()) / noise
+        )
+
     def hyperparameters(self) -> Hyperparameters:
         base = self.scaled.base_kernel
         if self.cfg.mean == "linear":

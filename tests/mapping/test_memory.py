@@ -54,14 +54,11 @@ def test_memory_fills_the_blind_disc_around_the_robot(make_scan) -> None:
     assert np.sqrt(np.mean(error**2)) < 0.03
 
 
-def test_a_resumed_sequence_equals_an_uninterrupted_one(tmp_path: Path, make_scan) -> None:
-    folder = tmp_path / "scans"
-    folder.mkdir()
-    terrain = sample_terrain()
-    for index in range(4):
-        scan = make_scan(terrain, 1.5 * index, 0.3 * index, yaw=0.1, index=index)
+def _save_scans(folder: Path, scans: list) -> None:
+    """One NPZ scan file a scan, with its stamp and pose, as ``gpnav map`` reads a folder."""
+    for scan in scans:
         np.savez(
-            folder / f"scan_{index}.npz",
+            folder / f"scan_{scan.index}.npz",
             points=scan.points,
             stamp_ns=np.int64(scan.stamp_ns),
             roll=scan.roll,
@@ -69,6 +66,13 @@ def test_a_resumed_sequence_equals_an_uninterrupted_one(tmp_path: Path, make_sca
             yaw=scan.yaw,
             position=scan.position,
         )
+
+
+def test_a_resumed_sequence_equals_an_uninterrupted_one(tmp_path: Path, make_scan) -> None:
+    folder = tmp_path / "scans"
+    folder.mkdir()
+    terrain = sample_terrain()
+    _save_scans(folder, [make_scan(terrain, 1.5 * i, 0.3 * i, yaw=0.1, index=i) for i in range(4)])
     whole, part = tmp_path / "whole", tmp_path / "part"
     map_input(folder, whole, CFG, figures=False)
     map_input(folder, part, CFG, frames=slice(0, 2), figures=False)
@@ -105,17 +109,8 @@ def test_a_resumed_sequence_remembers_the_drops_it_replays(tmp_path: Path, make_
     folder = tmp_path / "scans"
     folder.mkdir()
     terrain = _pit_terrain()
-    for index in range(4):  # driving towards the pit: its cells fall into the blind disc
-        scan = make_scan(terrain, 0.6 * index, 0.0, index=index)
-        np.savez(
-            folder / f"scan_{index}.npz",
-            points=scan.points,
-            stamp_ns=np.int64(scan.stamp_ns),
-            roll=scan.roll,
-            pitch=scan.pitch,
-            yaw=scan.yaw,
-            position=scan.position,
-        )
+    # driving towards the pit: its cells fall into the blind disc
+    _save_scans(folder, [make_scan(terrain, 0.6 * i, 0.0, index=i) for i in range(4)])
     whole, part = tmp_path / "whole", tmp_path / "part"
     map_input(folder, whole, CFG, figures=False)
     map_input(folder, part, CFG, frames=slice(0, 3), figures=False)

@@ -168,8 +168,6 @@ def test_model_is_gpytorch_sgpr() -> None:
 def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
     """The bound's closed-form gradient against autograd through GPyTorch's own kernel forward
     and a plain Cholesky evaluation of the same bound, for every learned parameter."""
-    import math
-
     points = _bumpy_points(300)
     x, y = torch.from_numpy(points[:, :2]), torch.from_numpy(points[:, 2])
     u = x[:30].clone()
@@ -180,23 +178,7 @@ def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
     closed = [p.grad.clone() for p in params]
     model.zero_grad()
 
-    s, noise = model.scaled.outputscale, model.likelihood.noise.squeeze()
-    base = model.scaled.base_kernel
-    eye = torch.eye(len(u), dtype=x.dtype)
-    lu = torch.linalg.cholesky(s * base.forward(u, u) + cfg.jitter * s * eye)
-    a = torch.linalg.solve_triangular(lu, s * base.forward(u, x), upper=False) / noise.sqrt()
-    lb = torch.linalg.cholesky(eye + a @ a.T)
-    r = y - model.mean_module(x)
-    c = torch.linalg.solve_triangular(lb, (a @ r)[:, None], upper=False)[:, 0] / noise.sqrt()
-    n = len(y)
-    reference = (
-        -0.5 * n * math.log(2 * math.pi)
-        - 0.5 * n * noise.log()
-        - lb.diagonal().log().sum()
-        - 0.5 * (r @ r) / noise
-        + 0.5 * (c @ c)
-        - 0.5 * (n * s - noise * (a * a).sum()) / noise
-    )
+    reference = model.autograd_bound(x, y, u)
     reference.backward()
     with torch.no_grad():
         bound = float(model.collapsed_bound(x, y, u))
