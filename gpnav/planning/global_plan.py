@@ -2,7 +2,7 @@
 
 Part of the re-implementation of the idea of PUTN (Jian et al. 2022; see
 gpnav.mapping.global_map for the map and its plane-fitting traversability). The search is the
-8-connected grid search of gpnav (``shortest_grid_path``) over the cells whose planner footprint
+8-connected grid search of gpnav (``SearchTree``) over the cells whose planner footprint
 holds no blocked cell, where a cell is blocked when tau > tau_crit or it is unknown (not assessed:
 where nothing was observed there is no plane, so, as in PUTN, no traversable surface), then
 line-of-sight shortcutting over the same cells.
@@ -24,7 +24,7 @@ from scipy import ndimage
 
 from gpnav.grid import GridGeometry
 from gpnav.planning.footprint import blocked_count_image
-from gpnav.planning.gridsearch import grid_graph, shortcut_on_mask, shortest_grid_path
+from gpnav.planning.gridsearch import SearchTree, shortcut_on_mask
 
 
 @dataclass
@@ -39,7 +39,7 @@ class GlobalPlan:
 
 
 def _towards_goal(
-    plannable: np.ndarray,
+    tree: SearchTree,
     unknown: np.ndarray,
     geometry: GridGeometry,
     start: np.ndarray,
@@ -49,13 +49,8 @@ def _towards_goal(
     min_unknown_m2: float,
 ) -> np.ndarray | None:
     """The sub-goal (x, y) at the edge of the observed map (module docstring), or None."""
-    from scipy.sparse.csgraph import dijkstra
-
-    h, w = plannable.shape
-    sr, sc = geometry.world_to_cell(start)
-    dist = dijkstra(
-        grid_graph(plannable, geometry.resolution_m), directed=False, indices=int(sr * w + sc)
-    )
+    w = unknown.shape[1]
+    dist = tree.dist
     xs, ys = geometry.cell_centres()
     to_goal = np.hypot(xs - goal[0], ys - goal[1]).ravel()
     away = np.hypot(xs - start[0], ys - start[1]).ravel() >= min_subgoal_m
@@ -106,20 +101,16 @@ def plan_global(
     plannable = blocked_count_image(blocked, footprint_cells) == 0
     if not plannable[sr, sc]:
         return None
-    ends = (float(start[0]), float(start[1]))
-    path, cost = shortest_grid_path(
-        plannable, geometry, ends, (float(goal[0]), float(goal[1])), exact_ends=True
-    )
+    tree = SearchTree(plannable, geometry, (float(start[0]), float(start[1])))
+    path, cost = tree.path_to((float(goal[0]), float(goal[1])), exact_ends=True)
     reached = bool(np.isfinite(cost))
-    if not reached:
+    if not reached:  # the same search: the nearest reachable edge of the observed map
         target = _towards_goal(
-            plannable, unknown, geometry, start, goal, lo, min_subgoal_m, min_unknown_m2
+            tree, unknown, geometry, start, goal, lo, min_subgoal_m, min_unknown_m2
         )
         if target is None:
             return None
-        path, cost = shortest_grid_path(
-            plannable, geometry, ends, (float(target[0]), float(target[1])), exact_ends=True
-        )
+        path, cost = tree.path_to((float(target[0]), float(target[1])), exact_ends=True)
         if not np.isfinite(cost):
             return None
     return GlobalPlan(

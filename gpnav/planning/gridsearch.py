@@ -1,7 +1,8 @@
 """Shortest paths over grid cells (Dijkstra, 8-connected) and line of sight over a cell mask.
 
 The one grid search of gpnav: the oracle's shortest safe path, the putn-like global plan and the
-planner benchmark's reference all call ``shortest_grid_path``, with their own edge cost.
+planner benchmark's reference all search a ``SearchTree`` (``shortest_grid_path`` for one goal),
+with their own edge cost.
 
 A move joins two free cells; a diagonal move also needs both cells it cuts past to be free, so a
 path never passes between two blocked cells (nor clips the corner of one). The cost of a move is
@@ -61,6 +62,70 @@ def grid_graph(free_mask: np.ndarray, resolution_m: float, edge_cost: EdgeCost |
     ).tocsr()
 
 
+class SearchTree:
+    """The shortest-path tree of one Dijkstra from a start cell: ``dist`` (H * W,) costs from the
+    start (inf where unreachable) and the paths to any cell (``path_to``), so several goals of one
+    start (a goal, then a sub-goal) cost one search."""
+
+    def __init__(
+        self,
+        free_mask: np.ndarray,
+        geometry: GridGeometry,
+        start_xy: tuple[float, float],
+        edge_cost: EdgeCost | None = None,
+    ) -> None:
+        from scipy.sparse.csgraph import dijkstra
+
+        self.free = np.asarray(free_mask, dtype=bool)
+        if self.free.shape != geometry.shape:
+            raise ValueError(
+                f"free mask of shape {self.free.shape} on a grid of shape {geometry.shape}"
+            )
+        self.geometry = geometry
+        self.start_xy = np.asarray(start_xy, dtype=float)
+        h, w = self.free.shape
+        self.dist = np.full(h * w, math.inf)
+        self.start = -1
+        if not self._free(self.start_xy):
+            return
+        r, c = geometry.world_to_cell(self.start_xy)
+        self.start = int(r * w + c)
+        self.dist, self._pred = dijkstra(
+            grid_graph(self.free, geometry.resolution_m, edge_cost),
+            directed=False,
+            indices=self.start,
+            return_predecessors=True,
+        )
+
+    def _free(self, xy: np.ndarray) -> bool:
+        if not self.geometry.contains(xy):
+            return False
+        r, c = self.geometry.world_to_cell(xy)
+        return bool(self.free[r, c])
+
+    def path_to(self, goal_xy: tuple[float, float], exact_ends: bool = False):
+        """Cell centres (K, 2) in m of the cheapest path to the goal's cell and its cost;
+        ``(empty (0, 2), inf)`` when start or goal lie outside the map or on a blocked cell, or
+        no path exists. With ``exact_ends`` the first and last vertices are the start and the
+        goal themselves (two vertices when both lie in one cell)."""
+        goal_xy = np.asarray(goal_xy, dtype=float)
+        if self.start < 0 or not self._free(goal_xy):
+            return np.zeros((0, 2)), math.inf
+        w = self.free.shape[1]
+        r, c = self.geometry.world_to_cell(goal_xy)
+        goal = int(r * w + c)
+        if not np.isfinite(self.dist[goal]):
+            return np.zeros((0, 2)), math.inf
+        chain = [goal]
+        while chain[-1] != self.start:  # walks the path (K cells), not the grid
+            chain.append(int(self._pred[chain[-1]]))
+        chain.reverse()
+        path = self.geometry.cell_to_world(np.stack(np.divmod(np.asarray(chain), w), axis=1))
+        if exact_ends:
+            path = np.vstack([self.start_xy[None], path[1:-1], goal_xy[None]])
+        return path, float(self.dist[goal])
+
+
 def shortest_grid_path(
     free_mask: np.ndarray,
     geometry: GridGeometry,
@@ -69,42 +134,10 @@ def shortest_grid_path(
     edge_cost: EdgeCost | None = None,
     exact_ends: bool = False,
 ) -> tuple[np.ndarray, float]:
-    """Cheapest 8-connected path of free cells from the start's cell to the goal's cell.
-
-    Returns the cell centres (K, 2) in m and the cost (the length in m by default);
-    ``(empty (0, 2), inf)`` when the start or goal lies outside the map or on a blocked cell, or
-    no path exists. With ``exact_ends`` the first and last vertices are ``start_xy`` and
-    ``goal_xy`` themselves (two vertices when both lie in one cell).
-    """
-    from scipy.sparse.csgraph import dijkstra
-
-    free = np.asarray(free_mask, dtype=bool)
-    if free.shape != geometry.shape:
-        raise ValueError(f"free mask of shape {free.shape} on a grid of shape {geometry.shape}")
-    h, w = free.shape
-    ends = np.array([start_xy, goal_xy], dtype=float)
-    cells = geometry.world_to_cell(ends)
-    inside = geometry.contains(ends)
-    if not inside.all() or not free[cells[0, 0], cells[0, 1]] or not free[cells[1, 0], cells[1, 1]]:
-        return np.zeros((0, 2)), math.inf
-    start = int(cells[0, 0] * w + cells[0, 1])
-    goal = int(cells[1, 0] * w + cells[1, 1])
-    dist, pred = dijkstra(
-        grid_graph(free, geometry.resolution_m, edge_cost),
-        directed=False,
-        indices=start,
-        return_predecessors=True,
-    )
-    if not np.isfinite(dist[goal]):
-        return np.zeros((0, 2)), math.inf
-    chain = [goal]
-    while chain[-1] != start:  # walks the path (K cells), not the grid
-        chain.append(int(pred[chain[-1]]))
-    chain.reverse()
-    path = geometry.cell_to_world(np.stack(np.divmod(np.asarray(chain), w), axis=1))
-    if exact_ends:
-        path = np.vstack([ends[:1], path[1:-1], ends[1:]])
-    return path, float(dist[goal])
+    """Cheapest 8-connected path of free cells from the start's cell to the goal's cell
+    (``SearchTree.path_to``): the cell centres (K, 2) in m and the cost (the length in m by
+    default); ``(empty (0, 2), inf)`` when there is none."""
+    return SearchTree(free_mask, geometry, start_xy, edge_cost).path_to(goal_xy, exact_ends)
 
 
 def line_of_sight(
