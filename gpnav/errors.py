@@ -34,3 +34,13 @@ class OutputError(GpnavError):
     def __init__(self, message: str, path: str | Path) -> None:
         self.path = Path(path)
         super().__init__(f"{path}: {message}")
+
+
+def first_line(exc: BaseException, with_type: bool = False) -> str:
+    """The first line of an exception's message, for a one-line error (its type's name when the
+    message is empty); ``with_type`` puts the type's name first."""
+    lines = str(exc).strip().splitlines()
+    name = type(exc).__name__
+    if not lines or not lines[0]:
+        return name
+    return f"{name}: {lines[0]}" if with_type else lines[0]

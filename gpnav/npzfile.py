@@ -19,7 +19,7 @@ from typing import IO
 
 import numpy as np
 
-from gpnav.errors import InputError
+from gpnav.errors import InputError, first_line
 
 MAX_NPZ_BYTES = 1 << 29  # 512 MiB: the unpacked size of every array of one archive together
 
@@ -65,9 +65,7 @@ def load_npz(path: str | Path, keys: set[str] | None = None) -> dict[str, np.nda
                     arrays[key] = _read_npy(f, member.file_size, key, path)
             return arrays
     except _ARCHIVE_ERRORS as exc:
-        raise InputError(
-            f"cannot read NPZ ({type(exc).__name__}: {_first_line(exc)})", path
-        ) from None
+        raise InputError(f"cannot read NPZ ({first_line(exc, with_type=True)})", path) from None
 
 
 def _read_npy(f: IO[bytes], size: int, key: str, path: Path) -> np.ndarray:
@@ -96,8 +94,3 @@ def _read_npy(f: IO[bytes], size: int, key: str, path: Path) -> np.ndarray:
         raise InputError(f"NPZ array {key!r} is truncated", path)
     array = np.frombuffer(bytearray(data), dtype=dtype, count=count)
     return array.reshape(shape, order="F" if fortran else "C")
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0] if text and text[0] else "damaged"

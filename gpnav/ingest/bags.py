@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from gpnav.errors import InputError
+from gpnav.errors import InputError, first_line
 from gpnav.ingest.attitude import (
     AttitudeOptions,
     AttitudeTrack,
@@ -103,7 +103,7 @@ class BagSource(ScanSource):
                 self.attitude_topics = self._attitude_topics()
                 self.position_track, self.position_source = self._position(reader)
             except _read_errors() as exc:
-                raise InputError(f"cannot read bag ({_why(exc)})", path) from None
+                raise InputError(f"cannot read bag ({first_line(exc, True)})", path) from None
 
     @contextmanager
     def _reader(self) -> Iterator[Any]:
@@ -116,7 +116,7 @@ class BagSource(ScanSource):
             reader.open()
         except _read_errors() as exc:
             raise InputError(
-                f"cannot read bag, corrupt or truncated ({_why(exc)})", self.path
+                f"cannot read bag, corrupt or truncated ({first_line(exc, True)})", self.path
             ) from None
         try:
             yield reader
@@ -335,7 +335,9 @@ class BagSource(ScanSource):
                     points = decode_xyz(msg)
                 except _read_errors() as exc:
                     raise InputError(
-                        f"cannot read frame {index} of {self.cloud_topic} ({_why(exc)})", self.path
+                        f"cannot read frame {index} of {self.cloud_topic} "
+                        f"({first_line(exc, True)})",
+                        self.path,
                     ) from None
                 yield self._scan(points, _stamp_ns(msg, timestamp), msg, index)
 
@@ -390,7 +392,8 @@ def _check_db3(path: Path) -> None:
     try:
         con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     except sqlite3.Error as exc:
-        raise InputError(f"cannot read bag, corrupt or truncated ({_why(exc)})", path) from None
+        why = first_line(exc, True)
+        raise InputError(f"cannot read bag, corrupt or truncated ({why})", path) from None
     try:
         for table, query in _DB3_BAD_ROWS.items():
             row = con.execute(query).fetchone()
@@ -399,11 +402,7 @@ def _check_db3(path: Path) -> None:
     except UnicodeDecodeError:
         raise InputError("cannot read bag, damaged topics table (text not UTF-8)", path) from None
     except sqlite3.Error as exc:
-        raise InputError(f"cannot read bag, corrupt or truncated ({_why(exc)})", path) from None
+        why = first_line(exc, True)
+        raise InputError(f"cannot read bag, corrupt or truncated ({why})", path) from None
     finally:
         con.close()
-
-
-def _why(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text and text[0] else type(exc).__name__

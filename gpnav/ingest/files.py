@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gpnav.errors import InputError
+from gpnav.errors import InputError, first_line
 from gpnav.ingest.attitude import first_bad_quaternion
 from gpnav.npzfile import load_npz
 
@@ -266,7 +266,7 @@ def read_pcd(path: Path) -> FileScan:
     try:
         cloud = o3d.t.io.read_point_cloud(str(path))
     except RuntimeError as exc:  # Open3D's reader refuses what it cannot parse
-        raise InputError(f"cannot read PCD ({_first_line(exc)})", path) from None
+        raise InputError(f"cannot read PCD ({first_line(exc)})", path) from None
     if cloud.is_empty() or "positions" not in cloud.point:
         raise InputError("cannot read PCD (not a PCD file, truncated, or no points)", path)
     positions = cloud.point.positions.numpy()
