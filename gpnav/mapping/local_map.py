@@ -1,7 +1,8 @@
 """The local map: named float layers on one grid geometry, saved and loaded together.
 
 File format (``frame_NNNNNN.npz``): float32 H x W layers ``elevation``, ``variance``, ``slope``,
-``flatness``, ``step_height``, ``traversability``; ``origin`` (x, y of the centre of cell (0, 0)
+``flatness``, ``step_height``, ``traversability`` (and the ``OPTIONAL_LAYERS`` the map step
+writes: ``negative_obstacle``, ``drop``); ``origin`` (x, y of the centre of cell (0, 0)
 in the levelled robot frame, m), ``resolution`` (m), ``stamp_ns``, ``frame_index``, ``pose``
 (x, y, z, roll, pitch, yaw of the robot in the fixed frame; NaN when unknown), and JSON strings
 ``hyperparameters``, ``config``, ``timings`` (seconds per stage) and ``gpnav_version``.
