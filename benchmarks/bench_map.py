@@ -23,7 +23,7 @@ import torch
 
 from gpnav.config import GpnavConfig, LidarConfig, merge
 from gpnav.evaluation.accuracy import elevation_rmse, observed_cells
-from gpnav.grid import GridGeometry, rotation_rpy
+from gpnav.grid import GridGeometry
 from gpnav.ingest.preprocess import preprocess
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.local_map import LocalMap
@@ -51,9 +51,7 @@ def make_scans(count: int) -> tuple[Terrain, list[Scan]]:
     for i in range(count):
         x, y, yaw = -2.0 + 0.35 * i, 1.0 + 0.1 * i, 0.3 + 0.04 * i
         roll, pitch = 0.04 * np.sin(i), -0.05 + 0.03 * np.cos(i)
-        position = np.array([x, y, float(terrain.height(np.array(x), np.array(y))) + 0.6])
-        points, _ = lidar.cast(terrain, position, rotation_rpy(roll, pitch, yaw))
-        scans.append(Scan(points, i, roll=roll, pitch=pitch, yaw=yaw, position=position, index=i))
+        scans.append(lidar.scan_at(terrain, x, y, 0.6, roll, pitch, yaw, index=i, stamp_ns=i))
     return terrain, scans
 
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from gpnav.config import GpnavConfig, LidarConfig
-from gpnav.grid import GridGeometry, rotation_rpy
+from gpnav.grid import GridGeometry
 from gpnav.ingest.sample import sample_height
 from gpnav.ingest.scan import Scan
 from gpnav.ingest.writers import write_bag
@@ -49,21 +49,19 @@ def drive(count: int) -> tuple[list[Scan], np.ndarray]:
     yaw = np.arctan2(np.gradient(y), np.gradient(x))
     for i in range(count):
         roll, pitch = 0.04 * np.sin(i), -0.05 + 0.03 * np.cos(i)
-        position = np.array(
-            [x[i], y[i], float(terrain.height(x[i : i + 1], y[i : i + 1])[0]) + 0.6]
+        scan = lidar.scan_at(
+            terrain,
+            float(x[i]),
+            float(y[i]),
+            0.6,
+            roll,
+            pitch,
+            float(yaw[i]),
+            index=i,
+            stamp_ns=STAMP0_NS + i * 100_000_000,
         )
-        points, _ = lidar.cast(terrain, position, rotation_rpy(roll, pitch, yaw[i]))
-        scans.append(
-            Scan(
-                points.astype(np.float32).astype(np.float64),
-                STAMP0_NS + i * 100_000_000,
-                roll=roll,
-                pitch=pitch,
-                yaw=float(yaw[i]),
-                position=position,
-                index=i,
-            )
-        )
+        scan.points = scan.points.astype(np.float32).astype(np.float64)
+        scans.append(scan)
     heading = np.array([np.cos(yaw[-1]), np.sin(yaw[-1])])
     return scans, np.array([x[-1], y[-1]]) + 10.0 * heading
 

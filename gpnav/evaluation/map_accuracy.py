@@ -18,7 +18,7 @@ import numpy as np
 
 from gpnav.config import LidarConfig
 from gpnav.evaluation.accuracy import true_elevation
-from gpnav.grid import GridGeometry, rotation_rpy
+from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.fusion import cell_statistics
 from gpnav.mapping.local_map import LocalMap
@@ -47,10 +47,9 @@ def scan_set(
         x, y = cx + rng.uniform(-spread_m, spread_m), cy + rng.uniform(-spread_m, spread_m)
         roll, pitch = rng.uniform(-tilt_rad, tilt_rad, 2)
         yaw = rng.uniform(-np.pi, np.pi)
-        ground = float(terrain.height(np.array(x), np.array(y)))
-        position = np.array([x, y, ground + sensor_height_m])
-        points, _ = sensor.cast(terrain, position, rotation_rpy(roll, pitch, yaw))
-        scans.append(Scan(points, i, roll=roll, pitch=pitch, yaw=yaw, position=position, index=i))
+        scans.append(
+            sensor.scan_at(terrain, x, y, sensor_height_m, roll, pitch, yaw, index=i, stamp_ns=i)
+        )
     return scans
 
 

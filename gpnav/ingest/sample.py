@@ -17,7 +17,7 @@ import numpy as np
 from gpnav import __version__
 from gpnav.atomic import write_json
 from gpnav.config import LidarConfig, RobotProfile
-from gpnav.grid import GridGeometry, rotation_rpy
+from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
@@ -56,23 +56,22 @@ def sample_scans(seed: int = SAMPLE_SEED) -> list[Scan]:
     lidar = Lidar(SAMPLE_LIDAR)
     scans = []
     for index, (x, y, roll, pitch, yaw) in enumerate(SAMPLE_POSES):
-        z = float(terrain.height(np.array(x), np.array(y))) + RobotProfile().sensor_height_m
-        position = np.array([x, y, z])
-        rng = np.random.default_rng([seed, index])
-        points, _ = lidar.cast(terrain, position, rotation_rpy(roll, pitch, yaw), rng=rng)
-        scans.append(
-            Scan(
-                points=points.astype(np.float32).astype(np.float64),
-                stamp_ns=SAMPLE_START_NS + index * SAMPLE_PERIOD_NS,
-                frame_id="velodyne",
-                roll=roll,
-                pitch=pitch,
-                yaw=yaw,
-                position=position,
-                index=index,
-                source="sample",
-            )
+        scan = lidar.scan_at(
+            terrain,
+            x,
+            y,
+            RobotProfile().sensor_height_m,
+            roll,
+            pitch,
+            yaw,
+            index=index,
+            stamp_ns=SAMPLE_START_NS + index * SAMPLE_PERIOD_NS,
+            rng=np.random.default_rng([seed, index]),
+            source="sample",
         )
+        scan.points = scan.points.astype(np.float32).astype(np.float64)
+        scan.frame_id = "velodyne"
+        scans.append(scan)
     return scans
 
 

@@ -14,7 +14,8 @@ from collections.abc import Callable
 import numpy as np
 
 from gpnav.config import LidarConfig
-from gpnav.grid import GridGeometry
+from gpnav.grid import GridGeometry, rotation_rpy
+from gpnav.ingest.scan import Scan
 from gpnav.simulation.terrain import Terrain
 
 BISECTION_STEPS = 12  # range resolution: the marching step / 2**12 (about 0.01 mm)
@@ -38,6 +39,37 @@ class Lidar:
         while ranges[-1] < c.max_range_m:
             ranges.append(ranges[-1] + max(0.05, 0.02 * ranges[-1]))
         self._ranges = np.minimum(np.asarray(ranges), c.max_range_m)
+
+    def scan_at(
+        self,
+        terrain: Terrain,
+        x: float,
+        y: float,
+        sensor_height_m: float,
+        roll: float = 0.0,
+        pitch: float = 0.0,
+        yaw: float = 0.0,
+        *,
+        index: int = 0,
+        stamp_ns: int = 0,
+        rng: np.random.Generator | None = None,
+        source: str = "simulated",
+    ) -> Scan:
+        """The ``Scan`` (with its pose) of the sensor ``sensor_height_m`` above the terrain at
+        (x, y) m, turned by ``roll``, ``pitch`` and ``yaw`` (rad)."""
+        ground = float(terrain.height(np.array(x), np.array(y)))
+        position = np.array([x, y, ground + sensor_height_m])
+        points, _ = self.cast(terrain, position, rotation_rpy(roll, pitch, yaw), rng=rng)
+        return Scan(
+            points=points,
+            stamp_ns=stamp_ns,
+            roll=roll,
+            pitch=pitch,
+            yaw=yaw,
+            position=position,
+            index=index,
+            source=source,
+        )
 
     def cast(
         self,

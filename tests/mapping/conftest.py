@@ -4,12 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numpy as np
 import pytest
 import torch
 
 from gpnav.config import LidarConfig
-from gpnav.grid import rotation_rpy
 from gpnav.ingest.scan import Scan
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
@@ -42,17 +40,7 @@ def make_scan(lidar: Lidar) -> MakeScan:
         pitch: float = 0.0,
         index: int = 0,
     ) -> Scan:
-        position = np.array([x, y, float(terrain.height(np.array(x), np.array(y))) + 0.6])
-        points, _ = lidar.cast(terrain, position, rotation_rpy(roll, pitch, yaw))
-        return Scan(
-            points=points,
-            stamp_ns=1_000_000_000 + index * 100_000_000,
-            roll=roll,
-            pitch=pitch,
-            yaw=yaw,
-            position=position,
-            index=index,
-            source="simulated",
-        )
+        stamp_ns = 1_000_000_000 + index * 100_000_000
+        return lidar.scan_at(terrain, x, y, 0.6, roll, pitch, yaw, index=index, stamp_ns=stamp_ns)
 
     return make

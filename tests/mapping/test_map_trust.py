@@ -100,14 +100,9 @@ def test_sight_line_bound_never_cuts_the_true_ground(make) -> None:
 
 
 def _pose_scan(terrain, x: float, y: float, yaw: float):
-    from gpnav.grid import rotation_rpy
-    from gpnav.ingest.scan import Scan
     from gpnav.simulation.lidar import Lidar
 
-    z = float(terrain.height(np.array(x), np.array(y))) + 0.6
-    position = np.array([x, y, z])
-    points, _ = Lidar().cast(terrain, position, rotation_rpy(0.0, 0.0, yaw))
-    return Scan(points, 0, roll=0.0, pitch=0.0, yaw=yaw, position=position, index=0)
+    return Lidar().scan_at(terrain, x, y, 0.6, yaw=yaw)
 
 
 @pytest.mark.xfail(strict=True, reason="issue 10 not met: some pit/cliff cells stay reachable")

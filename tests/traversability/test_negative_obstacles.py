@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from gpnav.config import GpnavConfig
-from gpnav.grid import GridGeometry, rotation_rpy
-from gpnav.ingest.scan import Scan
+from gpnav.grid import GridGeometry
 from gpnav.mapping.pipeline import grid_geometry, scan_sight_bound
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
@@ -19,9 +18,7 @@ def test_every_sector_over_a_bottomless_pit_is_bounded() -> None:
     xs, ys = g.cell_centres()
     pit = (xs >= 3.0) & (np.abs(ys) <= 2.0)  # its far wall lies beyond the LiDAR's range
     terrain = Terrain(np.where(pit, -20.0, 0.0), g, "pit")
-    position = np.array([0.0, 0.0, 0.6])
-    points, _ = Lidar().cast(terrain, position, rotation_rpy(0.0, 0.0, 0.0))
-    scan = Scan(points, 0, roll=0.0, pitch=0.0, yaw=0.0, position=position, index=0)
+    scan = Lidar().scan_at(terrain, 0.0, 0.0, 0.6)
     cfg = GpnavConfig()
     bound = scan_sight_bound(scan, cfg)
     cx, cy = grid_geometry(cfg).cell_centres()
