@@ -41,16 +41,15 @@ class GlobalPlan:
 def _towards_goal(
     tree: SearchTree,
     unknown: np.ndarray,
-    geometry: GridGeometry,
-    start: np.ndarray,
     goal: np.ndarray,
     half_footprint_cells: int,
     min_subgoal_m: float,
     min_unknown_m2: float,
 ) -> np.ndarray | None:
-    """The sub-goal (x, y) at the edge of the observed map (module docstring), or None."""
+    """The sub-goal (x, y) at the edge of the observed map (module docstring), or None: the
+    cell of ``tree`` (the search from the robot) that an A* search through the unknown picks."""
+    geometry, start, dist = tree.geometry, tree.start_xy, tree.dist
     w = unknown.shape[1]
-    dist = tree.dist
     xs, ys = geometry.cell_centres()
     to_goal = np.hypot(xs - goal[0], ys - goal[1]).ravel()
     away = np.hypot(xs - start[0], ys - start[1]).ravel() >= min_subgoal_m
@@ -105,9 +104,7 @@ def plan_global(
     path, cost = tree.path_to((float(goal[0]), float(goal[1])), exact_ends=True)
     reached = bool(np.isfinite(cost))
     if not reached:  # the same search: the nearest reachable edge of the observed map
-        target = _towards_goal(
-            tree, unknown, geometry, start, goal, lo, min_subgoal_m, min_unknown_m2
-        )
+        target = _towards_goal(tree, unknown, goal, lo, min_subgoal_m, min_unknown_m2)
         if target is None:
             return None
         path, cost = tree.path_to((float(target[0]), float(target[1])), exact_ends=True)

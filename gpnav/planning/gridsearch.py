@@ -103,7 +103,9 @@ class SearchTree:
         r, c = self.geometry.world_to_cell(xy)
         return bool(self.free[r, c])
 
-    def path_to(self, goal_xy: tuple[float, float], exact_ends: bool = False):
+    def path_to(
+        self, goal_xy: tuple[float, float], exact_ends: bool = False
+    ) -> tuple[np.ndarray, float]:
         """Cell centres (K, 2) in m of the cheapest path to the goal's cell and its cost;
         ``(empty (0, 2), inf)`` when start or goal lie outside the map or on a blocked cell, or
         no path exists. With ``exact_ends`` the first and last vertices are the start and the
