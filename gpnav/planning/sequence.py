@@ -156,6 +156,7 @@ class _Planner:
         self.rows: dict[int, FramePlan] = {}
         self.written: list[int] = []
         self.skipped: list[int] = []
+        self._existing: dict[int, dict[str, Any]] = {}  # plan files read by check_resumable
 
     def check_resumable(self, indices: list[int]) -> None:
         """Refuse before any work when a selected frame was planned with another request."""
@@ -165,7 +166,7 @@ class _Planner:
             path = self.plans_dir / plan_path_name(index)
             if not path.is_file():
                 continue
-            doc = _read_doc(path)
+            doc = self._existing[index] = _read_doc(path)
             for key, want in (("goal", self.goal), ("seed", self.seed), ("config", self.config)):
                 if doc.get(key) != want:
                     what = "configuration" if key == "config" else key
@@ -182,7 +183,7 @@ class _Planner:
         json_path = self.plans_dir / plan_path_name(index)
         doc = None
         if json_path.is_file() and not self.force:
-            doc = _read_doc(json_path)
+            doc = self._existing.pop(index, None) or _read_doc(json_path)
             if doc.get("map_digest") != digest:  # the map was made again since: plan again
                 doc = None
         if doc is not None:
