@@ -93,13 +93,20 @@ def farthest_point_indices(xy: np.ndarray, count: int, rng: np.random.Generator)
     n = len(xy)
     chosen = np.empty(min(count, n), dtype=np.int64)
     chosen[0] = rng.integers(n)
-    dist2 = np.sum((xy - xy[chosen[0]]) ** 2, axis=1)
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    dx, dy = x - x[chosen[0]], y - y[chosen[0]]
+    dist2 = dx * dx + dy * dy
     for i in range(1, len(chosen)):
         j = int(np.argmax(dist2))
         if dist2[j] <= 0.0:
             return chosen[:i]
         chosen[i] = j
-        dist2 = np.minimum(dist2, np.sum((xy - xy[j]) ** 2, axis=1))
+        # in place: the loop runs once per inducing point, and new arrays cost more than the math
+        np.subtract(x, x[j], out=dx)
+        np.subtract(y, y[j], out=dy)
+        np.multiply(dx, dx, out=dx)
+        np.multiply(dy, dy, out=dy)
+        np.minimum(dist2, np.add(dx, dy, out=dx), out=dist2)
     return chosen
 
 
@@ -131,14 +138,36 @@ def _mean_function(xy: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
 
 def _sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Squared distances (p, q) between rows of a (p, 2) and b (q, 2), never negative."""
-    d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
-    return d2.clamp_min_(0.0)
+    d2 = torch.addmm((b * b).sum(1)[None, :], a, b.T, alpha=-2.0)  # one new p x q buffer
+    return d2.add_((a * a).sum(1)[:, None]).clamp_min_(0.0)
 
 
 def _alpha_derivative(d2: torch.Tensor, g: torch.Tensor, alpha: float) -> torch.Tensor:
     """dg/d(alpha) of the unit RQ kernel g = (1 + d2 / (2 alpha))^-alpha."""
     base = 1.0 + d2 / (2.0 * alpha)
     return g * (d2 / (2.0 * alpha * base) - torch.log(base))
+
+
+def _profile_terms(
+    kernel: str, sq_dist: torch.Tensor, lengthscale: float, alpha: float | None
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    """Unit-scale kernel g(d2) of d2 = sq_dist / l^2, d2 * dg/d(d2) (the length-scale
+    derivative's factor) and d2 itself where the kernel's alpha derivative needs it (RQ), in as
+    few elementwise passes and new buffers as the kernel allows: they dominate small fits."""
+    if kernel == "se":
+        half = sq_dist * (-0.5 / lengthscale**2)
+        g = torch.exp(half)
+        return g, half.mul_(g), None
+    d2 = sq_dist / lengthscale**2
+    g, dg = _profile(kernel, d2, alpha)
+    return g, dg.mul_(d2), d2 if kernel == "rq" else None
+
+
+def _frobenius(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """sum(x * y) of two matrices of the same layout, without the product's temporary."""
+    if x.mT.is_contiguous() and y.mT.is_contiguous():
+        x, y = x.mT, y.mT
+    return torch.dot(x.reshape(-1), y.reshape(-1))
 
 
 class _CollapsedBound(torch.autograd.Function):
@@ -154,7 +183,10 @@ class _CollapsedBound(torch.autograd.Function):
         dF/dr   = -S^-1 r = -(r - P^T alpha) / sn^2
 
     and the kernel hyperparameters through dK and dP (both s g(d2 / l^2), elementwise), plus
-    dF/ds's direct -n / (2 sn^2) from the trace term.
+    dF/ds's direct -n / (2 sn^2) from the trace term. Inverses are triangular solves; dF/dP is
+    never formed (its rank-one part enters the sums as matrix-vector products), and the m x n
+    matrices are kept column-major (``sq_dist_uf`` as the transpose of an n x m one), as the
+    solves want them: the cost is the three m x n products and a few elementwise passes.
     """
 
     @staticmethod
@@ -175,20 +207,16 @@ class _CollapsedBound(torch.autograd.Function):
         n, m = len(residual), len(sq_dist_uu)
         sn = math.sqrt(sn2)
         eye = torch.eye(m, dtype=residual.dtype)
-        d_uu = sq_dist_uu / ell**2
-        d_uf = sq_dist_uf / ell**2
-        g_uu, dg_uu = _profile(kernel, d_uu, a_rq)
-        g_uf, dg_uf = _profile(kernel, d_uf, a_rq)
+        g_uu, h_uu, d_uu = _profile_terms(kernel, sq_dist_uu, ell, a_rq)
+        g_uf, h_uf, d_uf = _profile_terms(kernel, sq_dist_uf, ell, a_rq)
         kuu = s * (g_uu + jitter * eye)
-        kuf = s * g_uf
         lu = torch.linalg.cholesky(kuu)
-        lu_inv = torch.linalg.solve_triangular(lu, eye, upper=False)
-        a = (lu_inv @ kuf) / sn
-        aat = a @ a.T
+        a0 = torch.linalg.solve_triangular(lu, g_uf, upper=False)  # A = a0 s / sn
+        scale = s / sn
+        aat = (a0 @ a0.T).mul_(scale**2)
         lb = torch.linalg.cholesky(eye + aat)
-        lb_inv = torch.linalg.solve_triangular(lb, eye, upper=False)
-        ar = a @ residual
-        c = (lb_inv @ ar) / sn
+        ar = (a0 @ residual).mul_(scale)
+        c = torch.linalg.solve_triangular(lb, ar[:, None], upper=False)[:, 0] / sn
         rr = residual @ residual
         a2 = aat.diagonal().sum()
         bound = (
@@ -200,46 +228,57 @@ class _CollapsedBound(torch.autograd.Function):
             - 0.5 * (n * s - sn2 * a2) / sn2
         )
         ctx.kernel, ctx.a_rq, ctx.sizes = kernel, a_rq, (n, m, ell, s, sn2)
-        ctx.save_for_backward(
-            residual, d_uu, d_uf, g_uu, dg_uu, g_uf, dg_uf, kuu, kuf, lu_inv, a, aat, lb_inv, ar, rr
-        )
+        saved = [residual, g_uu, h_uu, g_uf, h_uf, kuu, lu, a0, aat, lb, ar, rr]
+        if kernel == "rq":
+            saved += [d_uu, d_uf]
+        ctx.save_for_backward(*saved)
         return bound
 
     @staticmethod
     def backward(  # type: ignore[override]
         ctx: torch.autograd.function.FunctionCtx, grad: torch.Tensor
     ) -> tuple[torch.Tensor | None, ...]:
-        residual, d_uu, d_uf, g_uu, dg_uu, g_uf, dg_uf, kuu, kuf = ctx.saved_tensors[:9]
-        lu_inv, a, aat, lb_inv, ar, rr = ctx.saved_tensors[9:]
+        residual, g_uu, h_uu, g_uf, h_uf, kuu, lu, a0, aat, lb, ar, rr = ctx.saved_tensors[:12]
         n, m, ell, s, sn2 = ctx.sizes
         sn = math.sqrt(sn2)
-        eye = torch.eye(m, dtype=a.dtype)
-        b_inv = lb_inv.T @ lb_inv
-        alpha = lu_inv.T @ (b_inv @ ar) / sn  # M^-1 P r
-        s_inv_r = (residual - kuf.T @ alpha) / sn2  # S^-1 r
-        g_k = 0.5 * lu_inv.T @ (eye - b_inv - aat) @ lu_inv - 0.5 * torch.outer(alpha, alpha)
-        # L^-T (A - B^-1 A) / sn with one m x n product
-        g_p = ((lu_inv.T @ (eye - b_inv)) / sn) @ a + torch.outer(alpha, s_inv_r)
+        eye = torch.eye(m, dtype=a0.dtype)
+        lu_t = lu.T
+        b_inv = torch.cholesky_inverse(lb)
+        alpha = torch.linalg.solve_triangular(lu_t, (b_inv @ ar)[:, None], upper=True)[:, 0] / sn
+        s_inv_r = (residual - s * (alpha @ g_uf)) / sn2  # S^-1 r
+        # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, column-major as g_uf
+        x = eye - b_inv
+        w = torch.linalg.solve_triangular(lu_t, x, upper=True).mul_(s / sn2)
+        w_p = (a0.T @ w.T).T
+        # L^-T X L^-1 = L^-T (L^-T X)^T for the symmetric X = I - B^-1 - A A^T
+        half = torch.linalg.solve_triangular(lu_t, x.sub_(aat), upper=True)
+        g_k = torch.linalg.solve_triangular(lu_t, half.T, upper=True).mul_(0.5)
+        g_k.addr_(alpha, alpha, alpha=-0.5)
+
+        def g_p_dot(other: torch.Tensor) -> torch.Tensor:  # sum(dF/dP * other), other m x n
+            return _frobenius(w_p, other) + alpha @ (other @ s_inv_r)
+
         a2 = aat.diagonal().sum()
         d_noise = (
             -0.5 * (n - m) / sn2
             - 0.5 * b_inv.diagonal().sum() / sn2
-            + 0.5 * (rr - (kuf @ residual) @ alpha) / sn2**2
+            + 0.5 * (rr - s * (g_uf @ residual) @ alpha) / sn2**2
             - 0.5 * (alpha @ kuu @ alpha) / sn2
             + 0.5 * (n * s - sn2 * a2) / sn2**2
         )
-        d_scale = -0.5 * n / sn2 + ((g_k * kuu).sum() + (g_p * kuf).sum()) / s
+        d_scale = -0.5 * n / sn2 + _frobenius(g_k, kuu) / s + g_p_dot(g_uf)
         # dK/dl = s g'(d2) * (-2 d2 / l), the jitter does not depend on l
-        d_length = -2.0 * s / ell * ((g_k * dg_uu * d_uu).sum() + (g_p * dg_uf * d_uf).sum())
+        d_length = -2.0 * s / ell * (_frobenius(g_k, h_uu) + g_p_dot(h_uf))
         d_alpha = None
         if ctx.kernel == "rq":
             a_rq = ctx.a_rq
+            d_uu, d_uf = ctx.saved_tensors[12:]
             d_alpha = (
                 grad
                 * s
                 * (
-                    (g_k * _alpha_derivative(d_uu, g_uu, a_rq)).sum()
-                    + (g_p * _alpha_derivative(d_uf, g_uf, a_rq)).sum()
+                    _frobenius(g_k, _alpha_derivative(d_uu, g_uu, a_rq))
+                    + g_p_dot(_alpha_derivative(d_uf, g_uf, a_rq))
                 )
             )
         return (
@@ -317,7 +356,7 @@ class SGPRModel(gpytorch.models.ExactGP):
         may be given once for the many evaluations of one fit.
         """
         if sq_dists is None:
-            sq_dists = (_sq_dist(u, u), _sq_dist(u, x))
+            sq_dists = (_sq_dist(u, u), _sq_dist(x, u).T)
         base = self.scaled.base_kernel
         alpha = base.alpha.squeeze() if self.cfg.kernel == "rq" else torch.ones((), dtype=x.dtype)
         return _CollapsedBound.apply(
@@ -520,7 +559,7 @@ class SGPElevationMap:
             line_search_fn="strong_wolfe",
         )
         evaluations = 0
-        sq_dists = (_sq_dist(u, u), _sq_dist(u, x))
+        sq_dists = (_sq_dist(u, u), _sq_dist(x, u).T)
 
         def closure() -> torch.Tensor:
             nonlocal evaluations
@@ -584,10 +623,10 @@ class SGPElevationMap:
         )[:, 0]
         if not bool(torch.isfinite(w).all()):
             return None
-        # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1
-        lu_inv = torch.linalg.solve_triangular(lu, eye, upper=False)
-        lb_inv = torch.linalg.solve_triangular(lb, eye, upper=False)
-        c = lu_inv.T @ (eye - lb_inv.T @ lb_inv) @ lu_inv
+        # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1,
+        # by two triangular solves: L^-T (L^-T X)^T for the symmetric X
+        half = torch.linalg.solve_triangular(lu.T, eye - torch.cholesky_inverse(lb), upper=True)
+        c = torch.linalg.solve_triangular(lu.T, half.T, upper=True)
         return {"u": u, "c": 0.5 * (c + c.T), "w": w}
 
     def _k(self, a: torch.Tensor, b: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
@@ -603,19 +642,26 @@ class SGPElevationMap:
         if self._posterior is None or self.hyperparameters is None:
             raise FitError("the elevation model has not been fitted")
         h, p = self.hyperparameters, self._posterior
+        kernel, s, inv_l2 = self.config.kernel, h.outputscale_m2, 1.0 / h.lengthscale_m**2
         xq = torch.from_numpy(np.ascontiguousarray(np.asarray(xy, dtype=np.float64).reshape(-1, 2)))
+        # sums over the inducing points as matrix-vector products: w, and w times u's x and y
+        wu = torch.cat([p["w"][:, None], p["w"][:, None] * p["u"]], dim=1)
+        mean_gradient = torch.tensor([h.mean_dzdx, h.mean_dzdy], dtype=torch.float64)
         means, variances, grads = [], [], []
         for start in range(0, max(len(xq), 1), _PREDICT_CHUNK):
             xs = xq[start : start + _PREDICT_CHUNK]
-            d2 = _sq_dist(xs, p["u"]) / h.lengthscale_m**2
-            g, dg = _profile(self.config.kernel, d2, h.alpha)
-            ksu = h.outputscale_m2 * g  # (q, m)
-            means.append(_mean_function(xs, h) + ksu @ p["w"])
-            variances.append((h.outputscale_m2 - ((ksu @ p["c"]) * ksu).sum(1)).clamp_min(0.0))
+            d2 = _sq_dist(xs, p["u"]).mul_(inv_l2)
+            if kernel == "se":  # g' = -g / 2
+                g = d2.mul_(-0.5).exp_()
+                gwu = g @ wu
+                dgwu = -0.5 * gwu
+            else:
+                g, dg = _profile(kernel, d2, h.alpha)
+                gwu, dgwu = g @ wu, dg @ wu
+            means.append(_mean_function(xs, h) + s * gwu[:, 0])
+            variances.append((s - (s * s) * (g @ p["c"]).mul_(g).sum(1)).clamp_min(0.0))
             # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
-            gw = (2.0 * h.outputscale_m2 / h.lengthscale_m**2) * dg * p["w"][None, :]
-            mean_gradient = torch.tensor([h.mean_dzdx, h.mean_dzdy], dtype=torch.float64)
-            grads.append(xs * gw.sum(1, keepdim=True) - gw @ p["u"] + mean_gradient)
+            grads.append((2.0 * s * inv_l2) * (xs * dgwu[:, :1] - dgwu[:, 1:]) + mean_gradient)
         return (
             torch.cat(means).numpy(),
             torch.cat(variances).numpy(),
