@@ -294,6 +294,24 @@ class _CollapsedBound(torch.autograd.Function):
         )
 
 
+def _bound_at(
+    model: SGPRModel,
+    x: torch.Tensor,
+    y: torch.Tensor,
+    u: torch.Tensor,
+    sq_dists: tuple[torch.Tensor, torch.Tensor],
+    h: Hyperparameters,
+) -> float:
+    """The collapsed bound (nats) at ``h``; -inf where it cannot be evaluated."""
+    model.set_hyperparameters(h)
+    try:
+        with torch.no_grad():
+            value = float(model.collapsed_bound(x, y, u, sq_dists))
+    except (RuntimeError, ValueError):  # a Cholesky that failed
+        return -math.inf
+    return value if math.isfinite(value) else -math.inf
+
+
 def _base_kernel(cfg: SGPConfig) -> gpytorch.kernels.Kernel:
     lengthscale = Interval(cfg.min_lengthscale_m, _MAX_LENGTHSCALE_M)
     if cfg.kernel == "se":
@@ -509,11 +527,24 @@ class SGPElevationMap:
         y = torch.from_numpy(np.ascontiguousarray(pts[:, 2]))
         u = torch.from_numpy(np.ascontiguousarray(inducing))
 
+        default = self._default_hyperparameters(pts)
         warm = self.hyperparameters is not None
-        start = self.hyperparameters if warm else self._default_hyperparameters(pts)
-        learned, steps = self._learn(x, y, u, start, c.warm_iterations if warm else c.iterations)
+        start, iterations = (
+            (self.hyperparameters, c.warm_iterations) if warm else (default, c.iterations)
+        )
+        model = self._model_for(x, y, u)
+        sq_dists = (_sq_dist(u, u), _sq_dist(x, u).T)
+        restarted = False
+        if warm and _bound_at(model, x, y, u, sq_dists, default) > _bound_at(
+            model, x, y, u, sq_dists, start
+        ):
+            # the last frame's values explain these points worse than the data's own (measured:
+            # noise at its floor over flat ground, then a pit's rim in view; from there a line
+            # search leapt to lengthscale and output scale at their bounds): start afresh
+            start, iterations, restarted = default, c.iterations, True
+        learned, steps = self._learn(model, x, y, u, sq_dists, start, iterations)
         fallback = False
-        for h in dict.fromkeys((learned, start, self._default_hyperparameters(pts))):
+        for h in dict.fromkeys((learned, start, default)):
             posterior = self._closed_form(x, y, u, h)
             if posterior is not None:
                 break
@@ -529,25 +560,37 @@ class SGPElevationMap:
             "inducing": len(u),
             "evaluations": steps,
             "warm": warm,
+            "restarted": restarted,
             "fallback": fallback,
         }
         return h
 
-    def _learn(
-        self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, start: Hyperparameters, steps: int
-    ) -> tuple[Hyperparameters, int]:
-        """L-BFGS on the collapsed SGPR bound from ``start``, to convergence or ``steps``
-        iterations; on a failure or a non-finite result the start values survive. Returns
-        (values, bound evaluations)."""
-        c = self.config
+    def _model_for(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> SGPRModel:
+        """The GPyTorch model, kept across frames, holding these points and inducing inputs."""
         model = self._model
         if model is None or model.covar_module.inducing_points.shape != u.shape:
-            model = SGPRModel(x, y, u, c)
+            model = SGPRModel(x, y, u, self.config)
         else:
             model.set_train_data(x, y, strict=False)
             model.covar_module.inducing_points.data.copy_(u)
-        model.set_hyperparameters(start)
         self._model = model
+        return model
+
+    def _learn(
+        self,
+        model: SGPRModel,
+        x: torch.Tensor,
+        y: torch.Tensor,
+        u: torch.Tensor,
+        sq_dists: tuple[torch.Tensor, torch.Tensor],
+        start: Hyperparameters,
+        steps: int,
+    ) -> tuple[Hyperparameters, int]:
+        """L-BFGS on the collapsed SGPR bound from ``start``, to convergence or ``steps``
+        iterations; the best values it evaluated (the start when none is finite). Returns
+        (values, bound evaluations)."""
+        c = self.config
+        model.set_hyperparameters(start)
         params = [p for p in model.parameters() if p.requires_grad]
         optimizer = torch.optim.LBFGS(
             params,
@@ -559,27 +602,31 @@ class SGPElevationMap:
             line_search_fn="strong_wolfe",
         )
         evaluations = 0
-        sq_dists = (_sq_dist(u, u), _sq_dist(x, u).T)
+        # the best values evaluated: a line search on a near-singular bound (flat ground, noise
+        # at its floor) can end far worse than it started (measured: lengthscale at its lower
+        # bound, output scale at its upper one), and a failed Cholesky ends it mid-search
+        best_loss, best = math.inf, start
 
         def closure() -> torch.Tensor:
-            nonlocal evaluations
+            nonlocal evaluations, best_loss, best
             evaluations += 1
             optimizer.zero_grad()
             loss = -model.collapsed_bound(x, y, u, sq_dists) / len(y)
             if torch.isfinite(loss):
                 loss.backward()
+                value = float(loss.detach())
+                if value < best_loss:
+                    h = model.hyperparameters()
+                    if all(math.isfinite(v) for v in h.to_dict().values()):
+                        best_loss, best = value, h
             return loss
 
-        best = start
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NumericalWarning)
             try:
                 optimizer.step(closure)
-                h = model.hyperparameters()
-                if all(math.isfinite(v) for v in h.to_dict().values()):
-                    best = h
             except (RuntimeError, ValueError):
-                pass  # a Cholesky that failed mid-search: keep the start
+                pass  # a Cholesky that failed mid-search: the best values so far stand
         model.set_hyperparameters(best)
         return best, evaluations
 
