@@ -197,6 +197,12 @@ class TrialConfig:
     stuck_distance_m: float = 0.25
     max_failed_plans: int = 8  # consecutive plans without a path before "no_path"
     min_replan_interval_s: float = 1.0  # simulated seconds between two planning attempts
+    # look again after driving this far since the last scan (m): the path is kept while the new
+    # map still clears it, else replanned. The LiDAR maps ground only between its blind disc
+    # (2.2 m at 0.6 m mount height) and preprocess.max_range_m (5 m): looks spaced wider leave
+    # ground, a pit's rim say, never mapped before the robot is on it. 0 disables (only the
+    # methods with a ``look``, gp-rrt, look between plans)
+    rescan_distance_m: float = 2.0
     recovery_reverse_s: float = 2.0  # after a failed plan, back up this long before retrying
     recovery_speed_mps: float = 0.3  # 0 disables the recovery
     tip_angle_rad: float = 1.2  # |roll| or |pitch| beyond this (or upside down): tipped over
@@ -394,6 +400,7 @@ LIMITS: dict[str, Limit] = {
     "trial.stuck_distance_m": _nonneg(100.0),
     "trial.max_failed_plans": Limit(1, 10_000),
     "trial.min_replan_interval_s": _nonneg(3600.0),
+    "trial.rescan_distance_m": _nonneg(1e3),
     "trial.recovery_reverse_s": _nonneg(3600.0),
     "trial.recovery_speed_mps": _nonneg(100.0),
     "trial.tip_angle_rad": _pos(PI),

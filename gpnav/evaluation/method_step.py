@@ -26,17 +26,25 @@ class MethodContext:
 
 @dataclass
 class MethodStep:
-    """What a method produced for one scan; ``local_map`` is None when mapping failed."""
+    """What a method produced for one scan; ``local_map`` is None when mapping failed.
+    ``kept``: a ``look`` found the current path still clear, and made no plan."""
 
     local_map: LocalMap | None
     plan: PlanResult | None
     map_time_s: float
     plan_time_s: float
     error: str = ""
+    kept: bool = False
 
 
 class Method(Protocol):
-    """A mapper + planner: one call per scan that needs a plan."""
+    """A mapper + planner: one call per scan that needs a plan.
+
+    A method may also have ``look(scan, goal_xy_map, seed, path_xy_map) -> MethodStep``: map the
+    scan, keep ``path_xy_map`` (the rest of the path it follows) when it stays clear on the new
+    map, else plan as ``step`` does; a trial then looks again as the robot drives
+    (``TrialConfig.rescan_distance_m``).
+    """
 
     name: str
 

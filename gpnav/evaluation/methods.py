@@ -40,9 +40,20 @@ class GpRrtMethod:
         self.visited: list[np.ndarray] = []  # sensor positions of past scans, fixed frame
 
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
+        return self.look(scan, goal_xy_map, seed, None)
+
+    def look(
+        self,
+        scan: Scan,
+        goal_xy_map: tuple[float, float],
+        seed: int,
+        path_xy_map: np.ndarray | None,
+    ) -> MethodStep:
+        """Map the scan; keep ``path_xy_map`` when it is still clear on the new map (no plan),
+        else plan (``step`` is a look without a path)."""
         from gpnav.errors import FitError, InputError
         from gpnav.mapping.pipeline import map_scan
-        from gpnav.planning.rrt_star import plan_path
+        from gpnav.planning.rrt_star import path_clear, plan_path
 
         t0 = time.perf_counter()
         try:
@@ -56,11 +67,14 @@ class GpRrtMethod:
             if self.visited:
                 visited = world_to_map_xy(np.asarray(self.visited), scan.pose)
             self.visited.append(np.asarray(scan.pose[:2], dtype=float))
+        planner, robot = self.cfg.planner, self.cfg.robot
+        if path_xy_map is not None and path_clear(local_map, path_xy_map, planner, robot):
+            return MethodStep(local_map, None, t1 - t0, time.perf_counter() - t1, kept=True)
         plan = plan_path(
             local_map,
             goal_xy_map,
-            self.cfg.planner,
-            self.cfg.robot,
+            planner,
+            robot,
             start_xy=(0.0, 0.0),
             seed=seed,
             visited_xy=visited,

@@ -40,7 +40,7 @@ import numpy as np
 from gpnav.config import GpnavConfig
 from gpnav.control.diff_drive import WaypointFollower
 from gpnav.errors import GpnavError, InputError
-from gpnav.evaluation.methods import MethodContext, make_method
+from gpnav.evaluation.methods import MethodContext, MethodStep, make_method
 from gpnav.evaluation.metrics import trajectory_metrics
 from gpnav.grid import map_to_world_xy, world_to_map_xy
 from gpnav.ingest.scan import Scan
@@ -149,8 +149,10 @@ def run_trial(
                 break
             if loop.plan_due():
                 reason = loop.replan(loop.sense())
-                if reason is not None:
-                    break
+            elif loop.look_due():
+                reason = loop.look(loop.sense())
+            if reason is not None:
+                break
             loop.drive()
     finally:
         loop.world.remove_robot()
@@ -160,7 +162,7 @@ def run_trial(
 class _ClosedLoop:
     """The state of one trial and its steps (see the module doc), in the order ``run_trial``
     calls them each control period: ``observe``, ``end_reason``, ``plan_due``, ``sense``,
-    ``replan``, ``drive``; ``result`` at the end."""
+    ``replan`` (or ``look_due``, ``sense``, ``look``), ``drive``; ``result`` at the end."""
 
     def __init__(
         self,
@@ -193,6 +195,8 @@ class _ClosedLoop:
         self.scans: list[Scan] = []
         self.stage = {"physics": 0.0, "sensing": 0.0}
         self.failed_in_row = 0
+        self.looks = 0  # scans between plans that kept the path
+        self.scan_xy: np.ndarray | None = None  # estimated position of the last scan
         self.plan_to_goal = False
         self.last_attempt = -math.inf
         self.reverse_until = -math.inf
@@ -265,9 +269,24 @@ class _ClosedLoop:
         due = now - self.last_attempt >= tc.min_replan_interval_s and now >= self.reverse_until
         return (self.follower.done or near_end) and due
 
+    def look_due(self) -> bool:
+        """Following a path, ``rescan_distance_m`` driven since the last scan, with a method
+        that can look (keep its path on a new map); not too soon after the last scan."""
+        tc, now = self.tc, self.now
+        return (
+            tc.rescan_distance_m > 0
+            and hasattr(self.strategy, "look")
+            and not self.follower.done
+            and self.scan_xy is not None
+            and math.hypot(*(self.est[:2] - self.scan_xy)) >= tc.rescan_distance_m
+            and now - self.last_attempt >= tc.min_replan_interval_s
+            and now >= self.reverse_until
+        )
+
     def sense(self) -> Scan:
         """A LiDAR scan at the true sensor pose, with the estimate's attitude and position."""
         self.last_attempt = self.now
+        self.scan_xy = self.est[:2].copy()
         t_sense = time.perf_counter()
         sensor_true = self.true_pose[:3] + self.rot @ self.mount
         points, _ = self.lidar.cast(self.surface, sensor_true, self.rot, self.rng["sensor"])
@@ -280,7 +299,7 @@ class _ClosedLoop:
             pitch=float(self.est[4]),
             yaw=float(self.est[5]),
             position=sensor_est,
-            index=len(self.plan_t),
+            index=len(self.plan_t) + self.looks,
             source=f"trial seed {self.seed}",
         )
         self.stage["sensing"] += time.perf_counter() - t_sense
@@ -291,12 +310,35 @@ class _ClosedLoop:
     def replan(self, scan: Scan) -> str | None:
         """The method's map and plan from ``scan``; a new path for the follower, or on failure
         a back-up; "no_path" after ``max_failed_plans`` failures in a row, else None."""
-        tc = self.tc
-        map_pose = scan.pose
-        goal_map = world_to_map_xy(self.goal, map_pose)
+        goal_map = world_to_map_xy(self.goal, scan.pose)
         step = self.strategy.step(
             scan, (float(goal_map[0]), float(goal_map[1])), self.rng["planner"] + len(self.plan_t)
         )
+        return self._follow(step, scan.pose)
+
+    def look(self, scan: Scan) -> str | None:
+        """The method's map of ``scan`` with the rest of the path: kept while still clear, else
+        the method's new plan (as ``replan``)."""
+        follower = self.follower
+        rest = np.vstack([self.est[:2], follower.waypoints[follower.index :]])
+        goal_map = world_to_map_xy(self.goal, scan.pose)
+        step = self.strategy.look(
+            scan,
+            (float(goal_map[0]), float(goal_map[1])),
+            self.rng["planner"] + len(self.plan_t),
+            world_to_map_xy(rest, scan.pose),
+        )
+        if step.kept:
+            self.looks += 1
+            self.map_times.append(step.map_time_s)
+            self.plan_times.append(step.plan_time_s)
+            return None
+        return self._follow(step, scan.pose)
+
+    def _follow(self, step: MethodStep, map_pose: np.ndarray) -> str | None:
+        """Take a step's plan: a new path for the follower, or on failure a back-up; "no_path"
+        after ``max_failed_plans`` failures in a row, else None."""
+        tc = self.tc
         self.map_times.append(step.map_time_s)
         self.plan_times.append(step.plan_time_s)
         self.plan_t.append(self.now)
@@ -346,6 +388,7 @@ class _ClosedLoop:
             **metrics,
             "replans": max(len(self.plan_t) - 1, 0),
             "plans": len(self.plan_t),
+            "looks": self.looks,
             "failed_plans": sum(s not in ("goal", "subgoal") for s in self.plan_status),
             "final_goal_distance_m": float(np.hypot(*(final - self.goal))),
             "map_time_total_s": float(np.sum(map_times)),

@@ -36,9 +36,10 @@ from gpnav.traversability.features import (
     traversability_layers,
 )
 from gpnav.traversability.negative_obstacles import (
+    drop_shadow,
     missing_beam_directions,
     negative_obstacles,
-    sight_line_bound,
+    sight_lines,
 )
 
 STAGES = ("preprocess", "fit", "predict", "traversability", "total")
@@ -60,6 +61,7 @@ def map_points(
     pose: np.ndarray | None = None,
     bound_m: np.ndarray | None = None,
     known_drops: np.ndarray | None = None,
+    landing_m: np.ndarray | None = None,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
@@ -72,7 +74,9 @@ def map_points(
     ``gpnav.traversability.negative_obstacles``: unobserved cells are lowered to it, and those
     that lie a step below the nearest observed ground, or in a hole no beam reached, are
     untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W bool, from
-    the last scans) that this scan does not observe. Stage times (s) are in
+    the last scans) that this scan does not observe. With ``landing_m`` (H x W, the height at
+    which each cell's bounding ray ended) the unobserved cells in the shadow of an edge are
+    drops too (``gpnav.traversability.negative_obstacles.drop_shadow``). Stage times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
@@ -131,6 +135,10 @@ def map_points(
             cfg.preprocess.max_range_m,
             tilt,
         )
+        if landing_m is not None:
+            drop |= drop_shadow(
+                elevation, observed, landing_m, geometry, robot.step_crit_m, cfg.lidar, tilt
+            )
         with np.errstate(invalid="ignore"):
             lower = ~observed & (elevation > bound_m)
         elevation = np.where(lower, bound_m, elevation)
@@ -182,7 +190,9 @@ def map_scan(
     points = preprocess(scan, cfg.preprocess, cfg.grid)
     if memory is not None and scan.pose is not None:
         points = memory.merge(points, scan.pose, grid_geometry(cfg))
-    bound = scan_sight_bound(scan, cfg) if cfg.preprocess.negative_obstacles else None
+    bound = landing = None
+    if cfg.preprocess.negative_obstacles:
+        bound, landing = scan_sight_lines(scan, cfg)
     known = None
     if memory is not None and scan.pose is not None:
         known = memory.recall_drops(scan.pose, grid_geometry(cfg))
@@ -196,6 +206,7 @@ def map_scan(
         pose=scan.pose,
         bound_m=bound,
         known_drops=known,
+        landing_m=landing,
     )
     if memory is not None and scan.pose is not None:
         # the drops themselves, not their widening: widened again next frame, they would grow
@@ -208,6 +219,11 @@ def map_scan(
 def scan_sight_bound(scan: Scan, cfg: GpnavConfig) -> np.ndarray:
     """The sight-line bound (H x W) of one scan's returns and missing beams, levelled as
     ``preprocess`` levels them (``gpnav.traversability.negative_obstacles``)."""
+    return scan_sight_lines(scan, cfg)[0]
+
+
+def scan_sight_lines(scan: Scan, cfg: GpnavConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``scan_sight_bound`` and the levelled height at which each cell's bounding ray ended."""
     from gpnav.grid import levelling_rotation
 
     raw = np.asarray(scan.points, dtype=np.float64)
@@ -216,7 +232,7 @@ def scan_sight_bound(scan: Scan, cfg: GpnavConfig) -> np.ndarray:
     if cfg.preprocess.level and scan.has_attitude:
         rotation = levelling_rotation(float(scan.roll), float(scan.pitch))
     missing = missing_beam_directions(raw, cfg.lidar) @ rotation.T
-    return sight_line_bound(
+    return sight_lines(
         raw @ rotation.T, grid_geometry(cfg), missing, cfg.preprocess.no_return_range_m
     )
 

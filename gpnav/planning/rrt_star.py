@@ -585,6 +585,30 @@ def planner_grid(
     )
 
 
+def path_clear(
+    local_map: LocalMap,
+    path_xy: np.ndarray,
+    planner: PlannerConfig,
+    robot: RobotProfile,
+    start_xy: tuple[float, float] = (0.0, 0.0),
+) -> bool:
+    """Whether ``plan_path`` could still take the polyline ``path_xy`` (K, 2, map frame, m) on
+    ``local_map``: every footprint along it within ``planner.tau_crit`` (the robot's own
+    footprint at ``start_xy`` free, as ``plan_path`` has it). The part outside the map is not
+    judged. A robot keeps its path while this holds (``gpnav.evaluation.trial``)."""
+    path = np.asarray(path_xy, dtype=np.float64).reshape(-1, 2)
+    g = local_map.geometry
+    inside = g.contains(path)
+    if len(path) < 2 or not inside.any():
+        return True
+    last = int(np.flatnonzero(inside).max())
+    path = path[: last + 1]
+    grid = planner_grid(
+        local_map, planner, robot, tuple(start_xy) if planner.clear_start_footprint else None
+    )
+    return bool(_feasible_segments(grid, path[:-1], path[1:])[0].all())
+
+
 def plan_path(
     local_map: LocalMap,
     goal_xy: tuple[float, float],

@@ -10,9 +10,16 @@ beams that returned nothing (they went at least ``no_return_range_m`` without me
 a virtual hit there, along the beam). The bound is what a far wall seen lower than the near rim,
 a return from below the surface, or a missing ground return all say. A cell that holds no point,
 and whose bound lies more than ``robot.step_crit_m`` below the ground seen nearest to it, is a
-drop the robot cannot see the bottom of: a negative obstacle, never traversable. Elsewhere an
-unobserved cell's elevation is only lowered to the bound (the ground cannot stand above a ray
-that passed over it).
+drop the robot cannot see the bottom of: a negative obstacle, never traversable. So is one
+whose bounding ray came down more than that below the ground seen nearest (``drop_shadow``:
+the ray went over an edge), and a hole no beam reached, with the margin its gap may hide.
+Elsewhere an unobserved cell's elevation is only lowered to the bound (the ground cannot stand
+above a ray that passed over it).
+
+From 3-5 m a pit 2 m across shows little: its far wall a few decimetres below the rim, the rest
+unseen; closer, the strip behind its rim falls into the blind disc. A trial therefore looks
+again every ``TrialConfig.rescan_distance_m`` of driving, so that every stretch of ground ahead
+passes through the mapped ring (beyond the blind disc, within range) of some scan.
 
 Missing beams are found from the ring pattern of ``LidarConfig`` (beams spread evenly over the
 vertical field of view): each return's ring follows from its elevation angle in the sensor
@@ -31,6 +38,7 @@ _RING_TOLERANCE_RAD = np.deg2rad(0.25)
 _RING_MATCH_SHARE = 0.9  # share of returns on the ring pattern needed to trust missing beams
 _NO_RETURN_AZIMUTHS = 180  # azimuth bins in which a beam counts as missing (2 deg)
 _NEAR_FACTOR = 2.5  # returns within this many minimum ranges: something may hide inside it
+_HOLE_GROWTH_M = 1.0  # the most a hole grows towards the ground seen (negative_obstacles)
 
 
 def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np.ndarray:
@@ -86,6 +94,19 @@ def sight_line_bound(
     ``levelled_points`` (n, 3) are every return of the scan, levelled and sensor-centred;
     ``missing_directions`` (k, 3) the levelled directions of beams without a return.
     """
+    return sight_lines(levelled_points, geometry, missing_directions, no_return_range_m)[0]
+
+
+def sight_lines(
+    levelled_points: np.ndarray,
+    geometry: GridGeometry,
+    missing_directions: np.ndarray | None = None,
+    no_return_range_m: float = 5.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``sight_line_bound`` and, per cell, the levelled height (m) at which the ray that sets
+    the bound ended: its return, or its virtual hit for a missing beam (NaN where no ray
+    passed over). A ray that passed over a cell and came down far below the ground seen next
+    to it went over a drop: what lies under the cell is unseen."""
     pts = np.asarray(levelled_points, dtype=np.float64)
     if missing_directions is not None and len(missing_directions):
         d = np.asarray(missing_directions, dtype=np.float64)
@@ -98,16 +119,18 @@ def sight_line_bound(
     pts, r = pts[r > 1e-3], r[r > 1e-3]
     bound = np.full(geometry.shape, np.nan)
     if len(pts) == 0:
-        return bound
+        return bound, bound.copy()
     sector = _sector(pts[:, 0], pts[:, 1])
     tangent = pts[:, 2] / r
     # Sorted by sector, then by range from far to near, a running minimum of the tangent gives,
     # at each point, the lowest ray of its sector reaching at least as far. The sector offset
-    # keeps the running minimum from leaking across sectors.
+    # keeps the running minimum from leaking across sectors; the ray's end height rides along
+    # as the imaginary part (NumPy orders complex numbers by their real part first).
     order = np.lexsort((-r, sector))
-    sector, r, tangent = sector[order], r[order], tangent[order]
+    sector, r, tangent, z = sector[order], r[order], tangent[order], pts[order, 2]
     spread = float(tangent.max() - tangent.min()) + 1.0
-    running = np.minimum.accumulate(tangent - sector * spread) + sector * spread
+    running_key = np.minimum.accumulate((tangent - sector * spread) + 1j * z)
+    running = running_key.real + sector * spread
     r_top = float(r.max()) + 1.0
     keys = sector * r_top + (r_top - r)  # ascending
     xs, ys = geometry.cell_centres()
@@ -118,7 +141,10 @@ def sight_line_bound(
     ok = idx >= 0
     idx_safe = np.maximum(idx, 0)
     ok &= sector[idx_safe] == sc
-    return np.where(ok, rc * running[idx_safe], np.nan)
+    return (
+        np.where(ok, rc * running[idx_safe], np.nan),
+        np.where(ok, running_key.imag[idx_safe], np.nan),
+    )
 
 
 def _sector(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -144,7 +170,8 @@ def negative_obstacles(
       ground h below the sensor at h / tan(fov / 2 - tilt), h from the map's elevation) and
       within ``max_range_m``, cells farther from every observed cell than the gap between two
       rings on flat ground there (r^2 dtheta / h, plus a cell): ground there would have been hit
-      by some beam, so what lies there is lower than the sensor could see.
+      by some beam, so what lies there is lower than the sensor could see; and the unobserved
+      cells within that gap of them (at most ``_HOLE_GROWTH_M``), which the same gap may hide.
     """
     from scipy import ndimage
 
@@ -154,14 +181,63 @@ def negative_obstacles(
     nearest = elevation_m[rows, cols]
     with np.errstate(invalid="ignore"):
         below_rim = np.isfinite(bound_m) & (nearest - bound_m > step_crit_m)
-    xs, ys = geometry.cell_centres()
-    r = np.hypot(xs, ys)
-    # the sensor's height above each cell's ground, as the map has it (a hole it does not know
-    # of keeps the surface it was drawn over, so a pit does not widen the blind disc)
-    h = np.maximum(-np.asarray(elevation_m, dtype=np.float64), 0.1)
-    half_fov = np.deg2rad(lidar.vertical_fov_deg) / 2
-    spacing = 2 * half_fov / max(lidar.beams - 1, 1)
-    blind = h / np.tan(max(half_fov - tilt_rad, 0.05)) + geometry.resolution_m
+    # h from the map's elevation: a hole it does not know of keeps the surface it was drawn
+    # over, so a pit does not widen the blind disc
+    r, h, blind = _blind_disc(elevation_m, geometry, lidar, tilt_rad)
+    spacing = np.deg2rad(lidar.vertical_fov_deg) / max(lidar.beams - 1, 1)
     gap = 2.0 * 0.5 * r * r * spacing / h + geometry.resolution_m
     holes = (r >= blind) & (r <= max_range_m) & (distance * geometry.resolution_m > gap)
+    if holes.any():
+        # measured, one scan (tests): 1.0 m flags the whole of pits 2-5 m deep 2.8-3.5 m away
+        # (0.8 m: a cliff cell stays reachable) and 4.6 % of rough drivable ground within
+        # 4.5 m (the whole gap: 6.5 %)
+        to_hole = ndimage.distance_transform_edt(~holes) * geometry.resolution_m
+        holes |= (to_hole <= np.minimum(gap, _HOLE_GROWTH_M)) & (r <= max_range_m)
     return ~observed & (below_rim | holes)
+
+
+def _blind_disc(
+    elevation_m: np.ndarray, geometry: GridGeometry, lidar: LidarConfig, tilt_rad: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per cell (H x W): range from the sensor, the sensor's height h above the ground
+    ``elevation_m`` and the radius of the blind disc there: the lowest beam, tilted by
+    ``tilt_rad``, meets ground h below the sensor at h / tan(fov / 2 - tilt), plus a cell."""
+    xs, ys = geometry.cell_centres()
+    h = np.maximum(-np.asarray(elevation_m, dtype=np.float64), 0.1)
+    half_fov = np.deg2rad(lidar.vertical_fov_deg) / 2
+    blind = h / np.tan(max(half_fov - tilt_rad, 0.05)) + geometry.resolution_m
+    return np.hypot(xs, ys), h, blind
+
+
+def drop_shadow(
+    elevation_m: np.ndarray,
+    observed: np.ndarray,
+    landing_m: np.ndarray,
+    geometry: GridGeometry,
+    step_crit_m: float,
+    lidar: LidarConfig,
+    tilt_rad: float = 0.0,
+) -> np.ndarray:
+    """H x W bool: unobserved cells beyond the blind disc in the shadow of a drop, ground no
+    return shows.
+
+    The ray that bounds such a cell (``sight_lines``) ended more than ``step_crit_m`` below the
+    ground observed nearest to the cell: it went over an edge (a pit's rim, a crest, a cliff)
+    and what lies under the cell may be far lower. The strip just behind a rim lies too close
+    under the grazing ray for the bound alone to call it a drop; where the ray came down says
+    it. The blind disc is left out: the lowest beam passes over all of it, so one drop beyond
+    would shadow the whole disc, which the memory of earlier scans covers instead.
+    """
+    from scipy import ndimage
+
+    if not observed.any():
+        return np.zeros(observed.shape, dtype=bool)
+    rows, cols = ndimage.distance_transform_edt(
+        ~observed, return_distances=False, return_indices=True
+    )
+    nearest = elevation_m[rows, cols]
+    # the blind disc over the ground seen nearest: a pit's unseen floor must not widen it
+    r, _, blind = _blind_disc(nearest, geometry, lidar, tilt_rad)
+    with np.errstate(invalid="ignore"):
+        below = nearest - landing_m > step_crit_m
+    return ~observed & below & (r >= blind)

@@ -231,3 +231,18 @@ def test_a_folder_of_trials_on_another_terrain_is_not_resumed(tmp_path) -> None:
     _check_resumable(tmp_path, header)
     with pytest.raises(ConfigError, match="terrain_apron_m differs"):
         _check_resumable(tmp_path, {**header, "terrain_apron_m": 6.0})
+
+
+def test_looks_between_plans_keep_a_clear_path_and_can_be_turned_off() -> None:
+    """On gentle ground the path stays clear: the robot looks again every 2 m and keeps it."""
+    from gpnav.evaluation.trial import run_trial
+
+    torch.set_num_threads(1)
+    rows = {}
+    for rescan in (2.0, 0.0):
+        cfg = merge(small_cfg(), {"trial": {"rescan_distance_m": rescan}})
+        rows[rescan] = run_trial(gentle(), START, GOAL, cfg, seed=1).row
+    assert rows[2.0]["end_reason"] == rows[0.0]["end_reason"] == "goal"
+    assert rows[2.0]["looks"] >= 2 and rows[0.0]["looks"] == 0
+    # a kept path is no plan: the looks add map steps, not plans
+    assert rows[2.0]["plans"] <= rows[0.0]["plans"] + 1

@@ -105,8 +105,15 @@ def _pose_scan(terrain, x: float, y: float, yaw: float):
     return Lidar().scan_at(terrain, x, y, 0.6, yaw=yaw)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 not met: some pit/cliff cells stay reachable")
-@pytest.mark.parametrize(("x", "y", "yaw"), [(-4.0, -1.5, -1.57), (7.2, 0.0, 0.0)])
+_PIT_IN_ONE_SCAN = pytest.mark.xfail(
+    strict=True, reason="issue 10: from one scan, the pit's rim strip 1-2 m away stays reachable"
+)
+
+
+@pytest.mark.parametrize(
+    ("x", "y", "yaw"),
+    [pytest.param(-4.0, -1.5, -1.57, marks=_PIT_IN_ONE_SCAN), (7.2, 0.0, 0.0)],
+)
 def test_pits_and_the_cliff_are_never_traversable(x: float, y: float, yaw: float) -> None:
     terrain = pits_terrain(seed=0)  # a pit 3.5 m south of the first pose; the cliff at x = 9
     cfg = GpnavConfig()
@@ -153,3 +160,21 @@ def test_first_frame_of_a_bag_on_rough_ground_plans(tmp_path: Path) -> None:
         timeout=300,
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+@pytest.mark.parametrize("seed", [0, 2, 4])
+def test_trials_past_pits_never_tip_or_enter_one(seed: int) -> None:
+    """gp-rrt across the pits terrain of seed 2 (a 3.5 m pit on the straight line, another
+    beside it): before the drop shadows, grown holes and looks between plans, each of these
+    trials tipped into a pit (ground 3.5-5.9 m down under the robot)."""
+    import torch
+
+    from gpnav.evaluation.trial import run_trial
+
+    torch.set_num_threads(1)
+    terrain = pits_terrain(seed=2)
+    result = run_trial(terrain, (-10.0, 1.0), (8.0, 1.0), GpnavConfig(), seed)
+    trajectory = result.trajectory
+    assert result.row["end_reason"] != "tipped"
+    assert terrain.height(trajectory["x"], trajectory["y"]).min() > -1.0  # never over a pit
+    assert result.row["max_roll"] < 0.5 and result.row["max_pitch"] < 0.5
