@@ -149,8 +149,9 @@ class PlannerConfig:
     alpha_distance: float = 0.8  # sub-goal weight of the distance to the goal (D)
     alpha_edge: float = 0.2  # sub-goal weight of the distance to the map circle (E)
     # Not in the paper: weight of a penalty on sub-goals near where the robot has been (0 = off).
-    # Env B's T2 (goal inside a horseshoe ridge) with ground truth: 8/10 with 0 (two trials loop
-    # back along the ridge), 9/10 at 1.10x the oracle's length with 0.3 (benchmarks/RESULTS.md).
+    # Env B's T2 (goal inside a horseshoe ridge) with ground truth, before the looks between
+    # plans (trial.rescan_distance_m): 8/10 with 0 (two trials loop back along the ridge), 9/10
+    # at 1.10x the oracle's length with 0.3; with the looks, 9/10 at 0 (benchmarks/RESULTS.md).
     alpha_visited: float = 0.0
     visited_radius_m: float = 2.0
     seed: int = 0
