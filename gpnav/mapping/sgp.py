@@ -294,6 +294,10 @@ class _CollapsedBound(torch.autograd.Function):
         )
 
 
+class _BelowFloor(Exception):
+    """The bound at a fit's start lies below the floor it had to reach (``_learn``)."""
+
+
 def _bound_at(
     model: SGPRModel,
     x: torch.Tensor,
@@ -534,15 +538,16 @@ class SGPElevationMap:
         )
         model = self._model_for(x, y, u)
         sq_dists = (_sq_dist(u, u), _sq_dist(x, u).T)
-        restarted = False
-        if warm and _bound_at(model, x, y, u, sq_dists, default) > _bound_at(
-            model, x, y, u, sq_dists, start
-        ):
-            # the last frame's values explain these points worse than the data's own (measured:
-            # noise at its floor over flat ground, then a pit's rim in view; from there a line
-            # search leapt to lengthscale and output scale at their bounds): start afresh
-            start, iterations, restarted = default, c.iterations, True
-        learned, steps = self._learn(model, x, y, u, sq_dists, start, iterations)
+        # the last frame's values must explain these points at least as well as the data's own
+        # (measured: noise at its floor over flat ground, then a pit's rim in view; from there a
+        # line search leapt to lengthscale and output scale at their bounds), else start afresh
+        floor = _bound_at(model, x, y, u, sq_dists, default) if warm else -math.inf
+        learned, steps = self._learn(model, x, y, u, sq_dists, start, iterations, floor)
+        restarted = learned is None
+        if learned is None:
+            start = default
+            learned, more = self._learn(model, x, y, u, sq_dists, start, c.iterations)
+            steps += more
         fallback = False
         for h in dict.fromkeys((learned, start, default)):
             posterior = self._closed_form(x, y, u, h)
@@ -585,10 +590,12 @@ class SGPElevationMap:
         sq_dists: tuple[torch.Tensor, torch.Tensor],
         start: Hyperparameters,
         steps: int,
-    ) -> tuple[Hyperparameters, int]:
+        floor: float = -math.inf,
+    ) -> tuple[Hyperparameters | None, int]:
         """L-BFGS on the collapsed SGPR bound from ``start``, to convergence or ``steps``
         iterations; the best values it evaluated (the start when none is finite). Returns
-        (values, bound evaluations)."""
+        (values, bound evaluations); values None, after one evaluation, when the bound at
+        ``start`` (nats; -inf where it cannot be evaluated) lies below ``floor``."""
         c = self.config
         model.set_hyperparameters(start)
         params = [p for p in model.parameters() if p.requires_grad]
@@ -611,7 +618,16 @@ class SGPElevationMap:
             nonlocal evaluations, best_loss, best
             evaluations += 1
             optimizer.zero_grad()
-            loss = -model.collapsed_bound(x, y, u, sq_dists) / len(y)
+            try:
+                loss = -model.collapsed_bound(x, y, u, sq_dists) / len(y)
+            except (RuntimeError, ValueError):  # a Cholesky that failed
+                if evaluations == 1 and floor > -math.inf:
+                    raise _BelowFloor from None
+                raise
+            if evaluations == 1 and floor > (
+                -float(loss.detach()) * len(y) if torch.isfinite(loss) else -math.inf
+            ):
+                raise _BelowFloor
             if torch.isfinite(loss):
                 loss.backward()
                 value = float(loss.detach())
@@ -625,6 +641,8 @@ class SGPElevationMap:
             warnings.simplefilter("ignore", NumericalWarning)
             try:
                 optimizer.step(closure)
+            except _BelowFloor:
+                return None, evaluations
             except (RuntimeError, ValueError):
                 pass  # a Cholesky that failed mid-search: the best values so far stand
         model.set_hyperparameters(best)
