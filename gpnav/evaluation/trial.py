@@ -259,28 +259,33 @@ class _ClosedLoop:
     def plan_due(self) -> bool:
         """No path, its end reached, or near the end of a sub-goal path; not too soon after the
         last attempt, nor while backing up."""
-        tc, now = self.tc, self.now
+        tc = self.tc
         end = self.follower.end_xy
         near_end = (
             end is not None
             and not self.plan_to_goal
             and math.hypot(*(self.est[:2] - end)) <= tc.replan_distance_m
         )
-        due = now - self.last_attempt >= tc.min_replan_interval_s and now >= self.reverse_until
-        return (self.follower.done or near_end) and due
+        return (self.follower.done or near_end) and self._may_scan()
 
     def look_due(self) -> bool:
         """Following a path, ``rescan_distance_m`` driven since the last scan, with a method
         that can look (keep its path on a new map); not too soon after the last scan."""
-        tc, now = self.tc, self.now
+        tc = self.tc
         return (
             tc.rescan_distance_m > 0
             and hasattr(self.strategy, "look")
             and not self.follower.done
             and self.scan_xy is not None
             and math.hypot(*(self.est[:2] - self.scan_xy)) >= tc.rescan_distance_m
-            and now - self.last_attempt >= tc.min_replan_interval_s
-            and now >= self.reverse_until
+            and self._may_scan()
+        )
+
+    def _may_scan(self) -> bool:
+        """Not too soon after the last scan (``min_replan_interval_s``), nor while backing up."""
+        now = self.now
+        return (
+            now - self.last_attempt >= self.tc.min_replan_interval_s and now >= self.reverse_until
         )
 
     def sense(self) -> Scan:
@@ -330,17 +335,19 @@ class _ClosedLoop:
         )
         if step.kept:
             self.looks += 1
-            self.map_times.append(step.map_time_s)
-            self.plan_times.append(step.plan_time_s)
+            self._note_times(step)
             return None
         return self._follow(step, scan.pose)
+
+    def _note_times(self, step: MethodStep) -> None:
+        self.map_times.append(step.map_time_s)
+        self.plan_times.append(step.plan_time_s)
 
     def _follow(self, step: MethodStep, map_pose: np.ndarray) -> str | None:
         """Take a step's plan: a new path for the follower, or on failure a back-up; "no_path"
         after ``max_failed_plans`` failures in a row, else None."""
         tc = self.tc
-        self.map_times.append(step.map_time_s)
-        self.plan_times.append(step.plan_time_s)
+        self._note_times(step)
         self.plan_t.append(self.now)
         plan = step.plan
         self.plan_status.append(plan.status if plan is not None else "map failed")

@@ -36,7 +36,6 @@ from gpnav.traversability.features import (
     traversability_layers,
 )
 from gpnav.traversability.negative_obstacles import (
-    drop_shadow,
     missing_beam_directions,
     negative_obstacles,
     sight_lines,
@@ -76,7 +75,7 @@ def map_points(
     untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W bool, from
     the last scans) that this scan does not observe. With ``landing_m`` (H x W, the height at
     which each cell's bounding ray ended) the unobserved cells in the shadow of an edge are
-    drops too (``gpnav.traversability.negative_obstacles.drop_shadow``). Stage times (s) are in
+    drops too (``gpnav.traversability.negative_obstacles``). Stage times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
@@ -134,11 +133,8 @@ def map_points(
             cfg.lidar,
             cfg.preprocess.max_range_m,
             tilt,
+            landing_m,
         )
-        if landing_m is not None:
-            drop |= drop_shadow(
-                elevation, observed, landing_m, geometry, robot.step_crit_m, cfg.lidar, tilt
-            )
         with np.errstate(invalid="ignore"):
             lower = ~observed & (elevation > bound_m)
         elevation = np.where(lower, bound_m, elevation)
@@ -216,14 +212,10 @@ def map_scan(
     return local_map
 
 
-def scan_sight_bound(scan: Scan, cfg: GpnavConfig) -> np.ndarray:
-    """The sight-line bound (H x W) of one scan's returns and missing beams, levelled as
-    ``preprocess`` levels them (``gpnav.traversability.negative_obstacles``)."""
-    return scan_sight_lines(scan, cfg)[0]
-
-
 def scan_sight_lines(scan: Scan, cfg: GpnavConfig) -> tuple[np.ndarray, np.ndarray]:
-    """``scan_sight_bound`` and the levelled height at which each cell's bounding ray ended."""
+    """The sight lines (``gpnav.traversability.negative_obstacles.sight_lines``: the bound,
+    H x W, and where each cell's bounding ray ended) of one scan's returns and missing beams,
+    levelled as ``preprocess`` levels them."""
     from gpnav.grid import levelling_rotation
 
     raw = np.asarray(scan.points, dtype=np.float64)

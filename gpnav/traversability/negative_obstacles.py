@@ -11,7 +11,7 @@ a virtual hit there, along the beam). The bound is what a far wall seen lower th
 a return from below the surface, or a missing ground return all say. A cell that holds no point,
 and whose bound lies more than ``robot.step_crit_m`` below the ground seen nearest to it, is a
 drop the robot cannot see the bottom of: a negative obstacle, never traversable. So is one
-whose bounding ray came down more than that below the ground seen nearest (``drop_shadow``:
+whose bounding ray came down more than that below the ground seen nearest (``_drop_shadow``:
 the ray went over an edge), and a hole no beam reached, with the margin its gap may hide.
 Elsewhere an unobserved cell's elevation is only lowered to the bound (the ground cannot stand
 above a ray that passed over it).
@@ -82,31 +82,21 @@ def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np
     return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=1)
 
 
-def sight_line_bound(
-    levelled_points: np.ndarray,
-    geometry: GridGeometry,
-    missing_directions: np.ndarray | None = None,
-    no_return_range_m: float = 5.0,
-) -> np.ndarray:
-    """U (H x W, m): the highest the ground under each cell can be given the rays that passed
-    over it (NaN where none did).
-
-    ``levelled_points`` (n, 3) are every return of the scan, levelled and sensor-centred;
-    ``missing_directions`` (k, 3) the levelled directions of beams without a return.
-    """
-    return sight_lines(levelled_points, geometry, missing_directions, no_return_range_m)[0]
-
-
 def sight_lines(
     levelled_points: np.ndarray,
     geometry: GridGeometry,
     missing_directions: np.ndarray | None = None,
     no_return_range_m: float = 5.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``sight_line_bound`` and, per cell, the levelled height (m) at which the ray that sets
-    the bound ended: its return, or its virtual hit for a missing beam (NaN where no ray
-    passed over). A ray that passed over a cell and came down far below the ground seen next
-    to it went over a drop: what lies under the cell is unseen."""
+    """U (H x W, m): the highest the ground under each cell can be given the rays that passed
+    over it, and the levelled height (H x W, m) at which the ray that sets U ended: its return,
+    or its virtual hit for a missing beam (both NaN where no ray passed over). A ray that passed
+    over a cell and came down far below the ground seen next to it went over a drop: what lies
+    under the cell is unseen.
+
+    ``levelled_points`` (n, 3) are every return of the scan, levelled and sensor-centred;
+    ``missing_directions`` (k, 3) the levelled directions of beams without a return.
+    """
     pts = np.asarray(levelled_points, dtype=np.float64)
     if missing_directions is not None and len(missing_directions):
         d = np.asarray(missing_directions, dtype=np.float64)
@@ -161,6 +151,7 @@ def negative_obstacles(
     lidar: LidarConfig,
     max_range_m: float,
     tilt_rad: float = 0.0,
+    landing_m: np.ndarray | None = None,
 ) -> np.ndarray:
     """H x W bool: the unobserved cells that hide a drop.
 
@@ -171,7 +162,8 @@ def negative_obstacles(
       within ``max_range_m``, cells farther from every observed cell than the gap between two
       rings on flat ground there (r^2 dtheta / h, plus a cell): ground there would have been hit
       by some beam, so what lies there is lower than the sensor could see; and the unobserved
-      cells within that gap of them (at most ``_HOLE_GROWTH_M``), which the same gap may hide.
+      cells within that gap of them (at most ``_HOLE_GROWTH_M``), which the same gap may hide;
+    - with ``landing_m`` (``sight_lines``), *drop shadows* (``_drop_shadow``).
     """
     from scipy import ndimage
 
@@ -193,7 +185,10 @@ def negative_obstacles(
         # 4.5 m (the whole gap: 6.5 %)
         to_hole = ndimage.distance_transform_edt(~holes) * geometry.resolution_m
         holes |= (to_hole <= np.minimum(gap, _HOLE_GROWTH_M)) & (r <= max_range_m)
-    return ~observed & (below_rim | holes)
+    drops = below_rim | holes
+    if landing_m is not None:
+        drops |= _drop_shadow(nearest, landing_m, geometry, step_crit_m, lidar, tilt_rad)
+    return ~observed & drops
 
 
 def _blind_disc(
@@ -209,35 +204,26 @@ def _blind_disc(
     return np.hypot(xs, ys), h, blind
 
 
-def drop_shadow(
-    elevation_m: np.ndarray,
-    observed: np.ndarray,
+def _drop_shadow(
+    nearest_m: np.ndarray,
     landing_m: np.ndarray,
     geometry: GridGeometry,
     step_crit_m: float,
     lidar: LidarConfig,
-    tilt_rad: float = 0.0,
+    tilt_rad: float,
 ) -> np.ndarray:
-    """H x W bool: unobserved cells beyond the blind disc in the shadow of a drop, ground no
-    return shows.
+    """H x W bool: the cells beyond the blind disc in the shadow of a drop (of them, the
+    unobserved ones are drops), given the elevation of the observed cell nearest each cell.
 
     The ray that bounds such a cell (``sight_lines``) ended more than ``step_crit_m`` below the
     ground observed nearest to the cell: it went over an edge (a pit's rim, a crest, a cliff)
     and what lies under the cell may be far lower. The strip just behind a rim lies too close
     under the grazing ray for the bound alone to call it a drop; where the ray came down says
     it. The blind disc is left out: the lowest beam passes over all of it, so one drop beyond
-    would shadow the whole disc, which the memory of earlier scans covers instead.
+    would shadow the whole disc, which the memory of earlier scans covers instead. It is taken
+    over the ground seen nearest: a pit's unseen floor must not widen it.
     """
-    from scipy import ndimage
-
-    if not observed.any():
-        return np.zeros(observed.shape, dtype=bool)
-    rows, cols = ndimage.distance_transform_edt(
-        ~observed, return_distances=False, return_indices=True
-    )
-    nearest = elevation_m[rows, cols]
-    # the blind disc over the ground seen nearest: a pit's unseen floor must not widen it
-    r, _, blind = _blind_disc(nearest, geometry, lidar, tilt_rad)
+    r, _, blind = _blind_disc(nearest_m, geometry, lidar, tilt_rad)
     with np.errstate(invalid="ignore"):
-        below = nearest - landing_m > step_crit_m
-    return ~observed & below & (r >= blind)
+        below = nearest_m - landing_m > step_crit_m
+    return below & (r >= blind)

@@ -19,7 +19,7 @@ from gpnav.config import GpnavConfig, merge
 from gpnav.evaluation.accuracy import true_elevation
 from gpnav.evaluation.map_accuracy import FrameAccuracy, frame_accuracy, scan_set
 from gpnav.ingest.preprocess import preprocess
-from gpnav.mapping.pipeline import grid_geometry, map_scan, scan_sight_bound
+from gpnav.mapping.pipeline import grid_geometry, map_scan, scan_sight_lines
 from gpnav.mapping.sgp import SGPElevationMap
 from gpnav.simulation.rugged import (
     dem_like_terrain,
@@ -89,7 +89,7 @@ def test_warm_fits_reach_the_bound_of_a_converged_fit(make) -> None:
 def test_sight_line_bound_never_cuts_the_true_ground(make) -> None:
     terrain = make(seed=2)
     for scan in scan_set(terrain, 2, seed=4, sensor_height_m=0.6, spread_m=4.0):
-        bound = scan_sight_bound(scan, CFG)
+        bound = scan_sight_lines(scan, CFG)[0]
         from gpnav.mapping.local_map import LocalMap
 
         empty = LocalMap(grid_geometry(CFG), {}, pose=scan.pose)

@@ -7,7 +7,7 @@ import pytest
 
 from gpnav.config import GpnavConfig
 from gpnav.grid import GridGeometry
-from gpnav.mapping.pipeline import grid_geometry, scan_sight_bound
+from gpnav.mapping.pipeline import grid_geometry, scan_sight_lines
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
@@ -21,7 +21,7 @@ def test_every_sector_over_a_bottomless_pit_is_bounded() -> None:
     terrain = Terrain(np.where(pit, -20.0, 0.0), g, "pit")
     scan = Lidar().scan_at(terrain, 0.0, 0.0, 0.6)
     cfg = GpnavConfig()
-    bound = scan_sight_bound(scan, cfg)
+    bound = scan_sight_lines(scan, cfg)[0]
     cx, cy = grid_geometry(cfg).cell_centres()
     inside = (cx >= 3.5) & (np.hypot(cx, cy) <= 5.0) & (np.abs(cy) <= 1.5)
     assert inside.sum() > 50
