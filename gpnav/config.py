@@ -50,6 +50,10 @@ class PreprocessConfig:
     # no_return_range_m (horizontal) without meeting the ground.
     negative_obstacles: bool = True
     no_return_range_m: float = 5.0
+    # Inside the blind disc only the remembered scans know the ground: once the memory holds an
+    # earlier scan, an unobserved cell there farther than this from every observed cell is
+    # unseen ground (a ditch can hide in it), untraversable like a drop's edge; 0 off.
+    unseen_gap_m: float = 0.5
 
 
 @dataclass
@@ -332,6 +336,7 @@ LIMITS: dict[str, Limit] = {
     "preprocess.outlier_std_ratio": _pos(100.0),
     "preprocess.memory_scans": _nonneg(100),
     "preprocess.no_return_range_m": _pos(1e4),
+    "preprocess.unseen_gap_m": _nonneg(1e3),
     "grid.width_m": _pos(1e4),
     "grid.height_m": _pos(1e4),
     "grid.resolution_m": _pos(100.0),

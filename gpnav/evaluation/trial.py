@@ -16,9 +16,12 @@ The loop, at the controller's rate (20 Hz):
    position from the estimate) -> the method's map and plan (``gp-rrt``: ``map_scan`` and
    ``plan_path``, the code of ``gpnav map`` and ``gpnav plan``) on the goal converted into the map
    frame with ``world_to_map_xy``; the waypoints come back with ``map_to_world_xy``. A failed
-   plan keeps the old path; with none left the robot backs up for ``recovery_reverse_s`` (at
-   ``recovery_speed_mps``) before it tries again, since a robot whose own cell the map deems
-   untraversable never gets a path where it stands.
+   plan keeps the old path (a look whose path is no longer clear drops it); with none left the
+   robot backs up for ``recovery_reverse_s`` (at ``recovery_speed_mps``) before it tries again,
+   since a robot whose own cell the map deems untraversable never gets a path where it stands,
+   and an edge it stands at is in its blind disc. It backs up only over ground it has driven
+   (every point of the stretch behind it within ``_RETRACE_TOLERANCE_M`` of its own estimated
+   track): reversing is blind.
 4. The waypoint follower turns the estimate into (v, w); the physics advances one control period.
 
 Mapping and planning take no simulated time (the simulation waits for them), so the real-time
@@ -59,6 +62,7 @@ WALL_CLOCK_KEYS = (
     "wall_time_s",
     "real_time_factor",
 )
+_RETRACE_TOLERANCE_M = 0.3  # a back-up keeps this close to the robot's own track
 END_REASONS = ("goal", "localization", "off_terrain", "tipped", "stuck", "no_path", "timeout")
 TRAJECTORY_KEYS = (
     "t",
@@ -337,6 +341,9 @@ class _ClosedLoop:
             self.looks += 1
             self._note_times(step)
             return None
+        # the path is no longer clear: without a new plan the robot stops (and backs up, which
+        # brings what blocked it out of the blind disc) rather than drive on into it
+        follower.set_path(np.zeros((0, 2)))
         return self._follow(step, scan.pose)
 
     def _note_times(self, step: MethodStep) -> None:
@@ -361,9 +368,15 @@ class _ClosedLoop:
             return None
         self.plan_waypoints.append(np.zeros((0, 3)))
         self.failed_in_row += 1
-        if self.follower.done:  # standing where no path starts: back up, then retry
+        if self.follower.done and self._driven_behind():  # no path: back up, then retry
             self.reverse_until = self.now + tc.recovery_reverse_s
         return "no_path" if self.failed_in_row >= tc.max_failed_plans else None
+
+    def _driven_behind(self) -> bool:
+        tc, est = self.tc, self.est
+        track = np.column_stack([self.log["est_x"], self.log["est_y"]])
+        length = tc.recovery_speed_mps * tc.recovery_reverse_s
+        return retraces(track, est[[0, 1, 5]], length, _RETRACE_TOLERANCE_M)
 
     def drive(self) -> None:
         """The follower's (or the back-up's) command, then one control period of physics."""
@@ -419,6 +432,25 @@ class _ClosedLoop:
             "plan_waypoints": np.concatenate(waypoints) if waypoints else np.zeros((0, 3)),
         }
         return TrialResult(row=row, trajectory=trajectory, plans=plans, scans=self.scans)
+
+
+def retraces(
+    track_xy: np.ndarray, pose_xy_yaw: np.ndarray, length_m: float, tolerance_m: float
+) -> bool:
+    """Whether backing up ``length_m`` straight from ``pose_xy_yaw`` (x, y in m, yaw in rad)
+    keeps every 0.1 m of the way within ``tolerance_m`` of a point of ``track_xy`` (n, 2): the
+    robot then reverses over ground it has driven (a no-length back-up always does)."""
+    track = np.asarray(track_xy, dtype=np.float64).reshape(-1, 2)
+    steps = int(np.ceil(max(length_m, 0.0) / 0.1))
+    if steps == 0:
+        return True
+    if len(track) == 0:
+        return False
+    x, y, yaw = (float(v) for v in pose_xy_yaw)
+    s = np.linspace(0.0, length_m, steps + 1)[1:, None]
+    behind = np.array([x, y]) - s * np.array([math.cos(yaw), math.sin(yaw)])
+    gaps = np.hypot(*(behind[:, None, :] - track[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+    return bool(np.all(gaps <= tolerance_m))
 
 
 def record_scans(path: str | Path, scans: list[Scan]) -> None:

@@ -2,7 +2,7 @@
 
 File format (``frame_NNNNNN.npz``): float32 H x W layers ``elevation``, ``variance``, ``slope``,
 ``flatness``, ``step_height``, ``traversability`` (and the ``OPTIONAL_LAYERS`` the map step
-writes: ``negative_obstacle``, ``drop``); ``origin`` (x, y of the centre of cell (0, 0)
+writes: ``negative_obstacle``, ``drop``, ``unseen``); ``origin`` (x, y of the centre of cell (0, 0)
 in the levelled robot frame, m), ``resolution`` (m), ``stamp_ns``, ``frame_index``, ``pose``
 (x, y, z, roll, pitch, yaw of the robot in the fixed frame; NaN when unknown), and JSON strings
 ``hyperparameters``, ``config``, ``timings`` (seconds per stage) and ``gpnav_version``.
@@ -24,9 +24,10 @@ from gpnav.grid import GridGeometry
 from gpnav.npzfile import load_npz
 
 LAYERS = ("elevation", "variance", "slope", "flatness", "step_height", "traversability")
-# negative_obstacle: 1 where a robot would have a wheel over a drop the sensor cannot see into;
-# drop: 1 on the drop itself (before that widening by the robot's reach)
-OPTIONAL_LAYERS = ("negative_obstacle", "drop")
+# negative_obstacle: 1 where a robot would have a wheel over a drop the sensor cannot see into
+# or over unseen ground; drop: 1 on the drop itself (before that widening by the robot's reach);
+# unseen: 1 on blind-disc ground that no remembered scan saw (gpnav.mapping.pipeline.map_points)
+OPTIONAL_LAYERS = ("negative_obstacle", "drop", "unseen")
 
 
 class NamedLayers:

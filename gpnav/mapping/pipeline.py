@@ -39,6 +39,7 @@ from gpnav.traversability.negative_obstacles import (
     missing_beam_directions,
     negative_obstacles,
     sight_lines,
+    unseen_ground,
 )
 
 STAGES = ("preprocess", "fit", "predict", "traversability", "total")
@@ -61,6 +62,7 @@ def map_points(
     bound_m: np.ndarray | None = None,
     known_drops: np.ndarray | None = None,
     landing_m: np.ndarray | None = None,
+    remembered: bool = False,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
@@ -75,7 +77,10 @@ def map_points(
     untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W bool, from
     the last scans) that this scan does not observe. With ``landing_m`` (H x W, the height at
     which each cell's bounding ray ended) the unobserved cells in the shadow of an edge are
-    drops too (``gpnav.traversability.negative_obstacles``). Stage times (s) are in
+    drops too (``gpnav.traversability.negative_obstacles``). With ``remembered`` (the points
+    hold an earlier scan's) the unobserved cells of the blind disc that no point lies near are
+    unseen ground (layer ``unseen``, ``preprocess.unseen_gap_m``), untraversable with the
+    drops. Stage times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
@@ -120,10 +125,10 @@ def map_points(
     slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
     drop = np.zeros(shape, dtype=bool)
+    roll = pitch = 0.0
+    if pose is not None and np.all(np.isfinite(pose[3:5])):
+        roll, pitch = float(pose[3]), float(pose[4])
     if bound_m is not None:
-        tilt = 0.0
-        if pose is not None and np.all(np.isfinite(pose[3:5])):
-            tilt = float(np.hypot(pose[3], pose[4]))
         drop = negative_obstacles(
             elevation,
             observed,
@@ -132,7 +137,7 @@ def map_points(
             robot.step_crit_m,
             cfg.lidar,
             cfg.preprocess.max_range_m,
-            tilt,
+            float(np.hypot(roll, pitch)),
             landing_m,
         )
         with np.errstate(invalid="ignore"):
@@ -140,16 +145,24 @@ def map_points(
         elevation = np.where(lower, bound_m, elevation)
     if known_drops is not None:
         drop |= known_drops & ~observed
+    unseen = np.zeros(shape, dtype=bool)
+    if remembered and cfg.preprocess.unseen_gap_m > 0:
+        gap_m = cfg.preprocess.unseen_gap_m
+        unseen = unseen_ground(elevation, observed, geometry, cfg.lidar, roll, pitch, gap_m)
     reach = drop
     if drop.any():  # a robot within half its diagonal (and a cell) of the edge has a wheel over
         reach_m = 0.5 * np.hypot(robot.length_m, robot.width_m) + geometry.resolution_m
         radius = int(np.ceil(reach_m / geometry.resolution_m))
         ry, rx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
         reach = ndimage.binary_dilation(drop, structure=rx * rx + ry * ry <= radius * radius)
+    if unseen.any():  # no edge, so not a robot's reach: a cell more, for the body beyond the
+        # planner's footprint check (a wider margin would leave a robot no room in its own disc)
+        reach = reach | ndimage.binary_dilation(unseen, structure=np.ones((3, 3), dtype=bool))
     layers = traversability_layers(
         elevation, slope, variance, geometry.resolution_m, cfg.robot, negative_obstacle=reach
     )
     layers["drop"] = drop.astype(np.float64)  # before the widening: what the memory keeps
+    layers["unseen"] = unseen.astype(np.float64)
     t3 = time.perf_counter()
     return LocalMap(
         geometry=geometry,
@@ -184,7 +197,9 @@ def map_scan(
 
     t0 = time.perf_counter()
     points = preprocess(scan, cfg.preprocess, cfg.grid)
+    remembered = False
     if memory is not None and scan.pose is not None:
+        remembered = len(memory) > 0
         points = memory.merge(points, scan.pose, grid_geometry(cfg))
     bound = landing = None
     if cfg.preprocess.negative_obstacles:
@@ -203,6 +218,7 @@ def map_scan(
         bound_m=bound,
         known_drops=known,
         landing_m=landing,
+        remembered=remembered,
     )
     if memory is not None and scan.pose is not None:
         # the drops themselves, not their widening: widened again next frame, they would grow

@@ -19,7 +19,9 @@ above a ray that passed over it).
 From 3-5 m a pit 2 m across shows little: its far wall a few decimetres below the rim, the rest
 unseen; closer, the strip behind its rim falls into the blind disc. A trial therefore looks
 again every ``TrialConfig.rescan_distance_m`` of driving, so that every stretch of ground ahead
-passes through the mapped ring (beyond the blind disc, within range) of some scan.
+passes through the mapped ring (beyond the blind disc, within range) of some scan. What no
+scan mapped stays unknown: inside the blind disc, ground that no remembered scan saw is unseen
+(``unseen_ground``), never flat.
 
 Missing beams are found from the ring pattern of ``LidarConfig`` (beams spread evenly over the
 vertical field of view): each return's ring follows from its elevation angle in the sensor
@@ -189,6 +191,48 @@ def negative_obstacles(
     if landing_m is not None:
         drops |= _drop_shadow(nearest, landing_m, geometry, step_crit_m, lidar, tilt_rad)
     return ~observed & drops
+
+
+def unseen_ground(
+    elevation_m: np.ndarray,
+    observed: np.ndarray,
+    geometry: GridGeometry,
+    lidar: LidarConfig,
+    roll_rad: float,
+    pitch_rad: float,
+    gap_m: float,
+) -> np.ndarray:
+    """H x W bool: the cells of the blind disc that no observed cell lies within ``gap_m`` of,
+    and the unobserved cells within ``gap_m`` of them (the margin the gap may hide).
+
+    The blind disc is taken along each direction: the lowest beam, in the sensor's ring plane
+    tilted by ``roll_rad`` and ``pitch_rad``, meets ground h below the sensor (h from the map's
+    elevation) at h / tan(fov / 2 - e(phi)), where e(phi) is the ring plane's elevation along
+    azimuth phi (nose-up pitch widens it ahead, narrows it behind). No beam of the scan reaches
+    the ground inside it, so only the points remembered from earlier scans say what it is; where
+    they say nothing (a ditch or a pit's near half that no scan saw, the ground ahead of a robot
+    pitched nose-up) the ground is unseen, not flat.
+    """
+    from scipy import ndimage
+
+    if not observed.any():
+        return np.zeros(observed.shape, dtype=bool)
+    xs, ys = geometry.cell_centres()
+    phi = np.arctan2(ys, xs)
+    # the sensor's up axis in the levelled frame (ROS roll, pitch: R = Ry(pitch) Rx(roll))
+    nx = np.cos(roll_rad) * np.sin(pitch_rad)
+    ny = -np.sin(roll_rad)
+    nz = np.cos(roll_rad) * np.cos(pitch_rad)
+    ring_elevation = np.arctan2(-(nx * np.cos(phi) + ny * np.sin(phi)), nz)
+    h = np.maximum(-np.asarray(elevation_m, dtype=np.float64), 0.1)
+    half_fov = np.deg2rad(lidar.vertical_fov_deg) / 2
+    blind = h / np.tan(np.maximum(half_fov - ring_elevation, 0.05)) + geometry.resolution_m
+    distance = ndimage.distance_transform_edt(~observed) * geometry.resolution_m
+    unseen = (np.hypot(xs, ys) < blind) & (distance > gap_m)
+    if unseen.any():
+        to_unseen = ndimage.distance_transform_edt(~unseen) * geometry.resolution_m
+        unseen |= ~observed & (to_unseen <= gap_m)
+    return unseen
 
 
 def _blind_disc(

@@ -178,3 +178,28 @@ def test_trials_past_pits_never_tip_or_enter_one(seed: int) -> None:
     assert result.row["end_reason"] != "tipped"
     assert terrain.height(trajectory["x"], trajectory["y"]).min() > -1.0  # never over a pit
     assert result.row["max_roll"] < 0.5 and result.row["max_pitch"] < 0.5
+
+
+@pytest.mark.parametrize(
+    ("terrain_seed", "start", "goal", "seed"),
+    [
+        (8, (-2.0, -9.4), (-0.6, 1.3), 0),  # across the ditch (1.2 m wide, 2 m deep)
+        (8, (-2.0, -9.4), (-0.6, 1.3), 1),
+        (7, (2.6, 11.7), (0.7, 1.5), 0),  # through a 7 m deep pit
+    ],
+)
+def test_trials_across_a_ditch_or_a_pit_never_tip(terrain_seed, start, goal, seed) -> None:
+    """Crossings no earlier test used (the straight line through the ditch or a pit, start and
+    goal 2.5 m clear of every drop): each of these trials tipped within 6 s before unseen
+    ground, the stop when a look finds its path blocked, and back-ups only over driven ground
+    (the ditch lay in the blind disc of a robot pitched nose-up)."""
+    import torch
+
+    from gpnav.evaluation.trial import run_trial
+
+    torch.set_num_threads(1)
+    terrain = pits_terrain(seed=terrain_seed)
+    result = run_trial(terrain, start, goal, GpnavConfig(), seed)
+    trajectory = result.trajectory
+    assert result.row["end_reason"] != "tipped"
+    assert terrain.height(trajectory["x"], trajectory["y"]).min() > -0.8  # never over a drop

@@ -57,3 +57,78 @@ def test_a_pit_ahead_is_a_drop_from_rim_to_rim(x0_m: float, width_m: float, dept
 def test_flat_ground_has_no_drops() -> None:
     local_map, _ = _ditch_map(3.0, 2.0, 0.0)
     assert not (local_map["drop"] > 0).any()
+
+
+def _approach(width_m: float, depth_m: float, pitch_rad: float = 0.0):
+    """Maps of a robot driving +x towards a ditch whose near rim lies at x = 5 m: a scan from
+    x = 2 m, then one from x = 4 m (the rim 1 m ahead, inside the blind disc), with a memory."""
+    from gpnav.mapping.memory import PointMemory
+    from gpnav.mapping.pipeline import map_scan
+    from gpnav.mapping.sgp import SGPElevationMap
+
+    g = GridGeometry.centred(40, 40, 0.05)
+    xs, ys = g.cell_centres()
+    ditch = (xs >= 5.0) & (xs <= 5.0 + width_m)
+    terrain = Terrain(np.where(ditch, -depth_m, 0.0), g, "ditch")
+    cfg = GpnavConfig()
+    model, memory = SGPElevationMap(cfg.sgp), PointMemory(cfg.preprocess.memory_scans)
+    maps = [
+        map_scan(Lidar().scan_at(terrain, x, 0.0, 0.6, pitch=pitch_rad), cfg, model, memory)
+        for x in (2.0, 4.0)
+    ]
+    cx, cy = maps[-1].geometry.cell_centres()
+    inside = (cx + 4.0 >= 5.0) & (cx + 4.0 <= 5.0 + width_m) & (np.abs(cy) <= 1.0)
+    return maps, inside
+
+
+@pytest.mark.parametrize(
+    ("width_m", "pitch_rad"), [(1.0, -0.08), (1.2, -0.05), (1.2, -0.12), (1.6, -0.08), (1.2, 0.0)]
+)
+def test_a_ditch_in_the_blind_disc_that_no_scan_saw_is_unseen(width_m, pitch_rad) -> None:
+    """1 m ahead of the robot a ditch lies in the blind disc. Pitched nose-up, the scan 2 m back
+    met the ground beyond its rim with its lowest beams: it saw nothing of it, so no drop was
+    flagged (without unseen ground: 0, 0, 0 and 57 % of the ditch for the first four cases; the
+    level case was flagged before too). Its middle is unseen ground, untraversable with its
+    margin; the first scan, with no memory, flags no unseen ground."""
+    maps, inside = _approach(width_m, 2.0, pitch_rad)
+    assert not (maps[0]["unseen"] > 0).any()
+    ditch = maps[-1]["negative_obstacle"][inside] > 0
+    assert ditch.mean() >= 0.9
+    assert (maps[-1]["traversability"][inside] >= 1.0).mean() >= 0.9
+
+
+def test_flat_ground_seen_by_the_memory_is_not_unseen() -> None:
+    """Ahead the memory saw the ground; behind lies the first scan's own blind disc, which no
+    scan saw (and stays unseen)."""
+    maps, _ = _approach(1.2, 0.0)
+    cx, _ = maps[-1].geometry.cell_centres()
+    unseen = maps[-1]["unseen"] > 0
+    assert not unseen[cx >= 0.0].any()
+    assert not (maps[-1]["negative_obstacle"][cx >= 0.0] > 0).any()
+    assert unseen[(cx > -2.0) & (cx < -0.6)].any()
+
+
+def test_the_blind_disc_of_unseen_ground_follows_the_tilt() -> None:
+    """Only the contact plane observed: nose-up pitch (negative, ROS) moves the blind disc's
+    edge ahead out and behind in."""
+    from gpnav.mapping.fusion import contact_points
+    from gpnav.traversability.negative_obstacles import unseen_ground
+
+    cfg = GpnavConfig()
+    g = grid_geometry(cfg)
+    xs, ys = g.cell_centres()
+    observed = np.zeros(g.shape, dtype=bool)
+    contact = contact_points(0.6, 0.99, 0.67, 0.1)
+    rc = g.world_to_cell(contact[:, :2])
+    observed[rc[:, 0], rc[:, 1]] = True
+    elevation = np.full(g.shape, -0.6)
+
+    def reach(pitch: float, sign: float) -> float:
+        unseen = unseen_ground(elevation, observed, g, cfg.lidar, 0.0, pitch, 0.5)
+        along = (np.abs(ys) < 0.1) & (np.sign(xs) == sign)
+        return float(np.abs(xs[along & unseen]).max())
+
+    level = reach(0.0, 1.0)
+    assert 2.0 <= level <= 2.8 and abs(reach(0.0, -1.0) - level) <= 0.2
+    assert reach(-0.1, 1.0) > level + 0.8
+    assert reach(-0.1, -1.0) < level - 0.3
