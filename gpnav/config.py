@@ -50,9 +50,11 @@ class PreprocessConfig:
     # no_return_range_m (horizontal) without meeting the ground.
     negative_obstacles: bool = True
     no_return_range_m: float = 5.0
-    # Inside the blind disc only the remembered scans know the ground: once the memory holds an
-    # earlier scan, an unobserved cell there farther than this from every observed cell is
-    # unseen ground (a ditch can hide in it), untraversable like a drop's edge; 0 off.
+    # Inside the blind disc (per direction: pitch and roll move its edge) only the remembered
+    # scans know the ground: once the memory holds an earlier scan, a cell there farther than
+    # this from every observed cell is unseen ground (a ditch can hide in it), untraversable
+    # with the unobserved cells within this of it and a cell around; not remembered; 0 off.
+    # 0.5 m: measured between 0.4 (longer detours) and 0.6 (a 1.2 m ditch slips through).
     unseen_gap_m: float = 0.5
 
 

@@ -25,6 +25,7 @@ class PointMemory:
 
     def __init__(self, scans: int) -> None:
         self._frames: deque[np.ndarray] = deque(maxlen=max(int(scans), 0))
+        self._origins: deque[np.ndarray] = deque(maxlen=max(int(scans), 0))  # sensor x, y
         # negative obstacles are kept longer: a pit seen 5 m ahead is in the blind disc scans later
         self._drops: deque[np.ndarray] = deque(maxlen=DROP_SCANS if scans > 0 else 0)
 
@@ -38,7 +39,24 @@ class PointMemory:
 
     def clear(self) -> None:
         self._frames.clear()
+        self._origins.clear()
         self._drops.clear()
+
+    def viewed(
+        self, pose: np.ndarray, geometry: GridGeometry, inner_m: float, outer_m: float
+    ) -> np.ndarray:
+        """H x W bool: cells of this frame between ``inner_m`` and ``outer_m`` (horizontal) from
+        the sensor of a remembered scan: ground its beams would have met, had it been there."""
+        mask = np.zeros(geometry.shape, dtype=bool)
+        if not self._origins:
+            return mask
+        rotation = yaw_rotation(float(pose[5]))[:2, :2]
+        origins = (np.asarray(self._origins) - np.asarray(pose[:2], float)) @ rotation
+        xs, ys = geometry.cell_centres()
+        for ox, oy in origins:  # a few remembered scans
+            r = np.hypot(xs - ox, ys - oy)
+            mask |= (r >= inner_m) & (r <= outer_m)
+        return mask
 
     def remember_drops(self, drops: np.ndarray, pose: np.ndarray, geometry: GridGeometry) -> None:
         """Keep the centres of the negative-obstacle cells (H x W bool) of this frame, in the
@@ -84,4 +102,5 @@ class PointMemory:
             fill = past[~seen[rc[:, 0], rc[:, 1]]]
             merged = np.concatenate([points, fill]) if len(fill) else points
         self._frames.append(points @ rotation.T + position)
+        self._origins.append(position[:2].copy())
         return merged

@@ -62,7 +62,7 @@ def map_points(
     bound_m: np.ndarray | None = None,
     known_drops: np.ndarray | None = None,
     landing_m: np.ndarray | None = None,
-    remembered: bool = False,
+    viewed: np.ndarray | None = None,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
@@ -77,10 +77,10 @@ def map_points(
     untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W bool, from
     the last scans) that this scan does not observe. With ``landing_m`` (H x W, the height at
     which each cell's bounding ray ended) the unobserved cells in the shadow of an edge are
-    drops too (``gpnav.traversability.negative_obstacles``). With ``remembered`` (the points
-    hold an earlier scan's) the unobserved cells of the blind disc that no point lies near are
-    unseen ground (layer ``unseen``, ``preprocess.unseen_gap_m``), untraversable with the
-    drops. Stage times (s) are in
+    drops too (``gpnav.traversability.negative_obstacles``). With ``viewed`` (H x W bool: the
+    cells an earlier scan, whose points these include, would have seen) the unobserved cells of
+    the blind disc there that no point lies near are unseen ground (layer ``unseen``,
+    ``preprocess.unseen_gap_m``), untraversable with the drops. Stage times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
@@ -146,9 +146,9 @@ def map_points(
     if known_drops is not None:
         drop |= known_drops & ~observed
     unseen = np.zeros(shape, dtype=bool)
-    if remembered and cfg.preprocess.unseen_gap_m > 0:
+    if viewed is not None and viewed.any() and cfg.preprocess.unseen_gap_m > 0:
         gap_m = cfg.preprocess.unseen_gap_m
-        unseen = unseen_ground(elevation, observed, geometry, cfg.lidar, roll, pitch, gap_m)
+        unseen = unseen_ground(elevation, observed, geometry, cfg.lidar, roll, pitch, gap_m, viewed)
     reach = drop
     if drop.any():  # a robot within half its diagonal (and a cell) of the edge has a wheel over
         reach_m = 0.5 * np.hypot(robot.length_m, robot.width_m) + geometry.resolution_m
@@ -197,9 +197,12 @@ def map_scan(
 
     t0 = time.perf_counter()
     points = preprocess(scan, cfg.preprocess, cfg.grid)
-    remembered = False
+    viewed = None
     if memory is not None and scan.pose is not None:
-        remembered = len(memory) > 0
+        # an earlier scan's beams reach the ground beyond its blind disc on level ground
+        half_fov = np.deg2rad(cfg.lidar.vertical_fov_deg) / 2
+        inner = cfg.robot.sensor_height_m / np.tan(half_fov) + cfg.grid.resolution_m
+        viewed = memory.viewed(scan.pose, grid_geometry(cfg), inner, cfg.preprocess.max_range_m)
         points = memory.merge(points, scan.pose, grid_geometry(cfg))
     bound = landing = None
     if cfg.preprocess.negative_obstacles:
@@ -218,7 +221,7 @@ def map_scan(
         bound_m=bound,
         known_drops=known,
         landing_m=landing,
-        remembered=remembered,
+        viewed=viewed,
     )
     if memory is not None and scan.pose is not None:
         # the drops themselves, not their widening: widened again next frame, they would grow

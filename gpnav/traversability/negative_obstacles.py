@@ -201,13 +201,16 @@ def unseen_ground(
     roll_rad: float,
     pitch_rad: float,
     gap_m: float,
+    viewed: np.ndarray | None = None,
 ) -> np.ndarray:
-    """H x W bool: the cells of the blind disc that no observed cell lies within ``gap_m`` of,
-    and the unobserved cells within ``gap_m`` of them (the margin the gap may hide).
+    """H x W bool: the cells of the blind disc that no observed cell lies within ``gap_m`` of
+    (of them, with ``viewed``, those an earlier scan's beams would have reached: ground a
+    robot that never left its first blind disc could not have seen is not suspect), and the
+    unobserved cells within ``gap_m`` of them (the margin the gap may hide).
 
     The blind disc is taken along each direction: the lowest beam, in the sensor's ring plane
-    tilted by ``roll_rad`` and ``pitch_rad``, meets ground h below the sensor (h from the map's
-    elevation) at h / tan(fov / 2 - e(phi)), where e(phi) is the ring plane's elevation along
+    tilted by ``roll_rad`` and ``pitch_rad``, meets ground h below the sensor (h over the observed
+    ground nearest) at h / tan(fov / 2 - e(phi)), where e(phi) is the ring plane's elevation along
     azimuth phi (nose-up pitch widens it ahead, narrows it behind). No beam of the scan reaches
     the ground inside it, so only the points remembered from earlier scans say what it is; where
     they say nothing (a ditch or a pit's near half that no scan saw, the ground ahead of a robot
@@ -224,11 +227,15 @@ def unseen_ground(
     ny = -np.sin(roll_rad)
     nz = np.cos(roll_rad) * np.cos(pitch_rad)
     ring_elevation = np.arctan2(-(nx * np.cos(phi) + ny * np.sin(phi)), nz)
-    h = np.maximum(-np.asarray(elevation_m, dtype=np.float64), 0.1)
+    distance, (rows, cols) = ndimage.distance_transform_edt(~observed, return_indices=True)
+    distance = distance * geometry.resolution_m
+    # h over the ground seen nearest: a ditch's unseen floor must not widen the disc
+    h = np.maximum(-np.asarray(elevation_m, dtype=np.float64)[rows, cols], 0.1)
     half_fov = np.deg2rad(lidar.vertical_fov_deg) / 2
     blind = h / np.tan(np.maximum(half_fov - ring_elevation, 0.05)) + geometry.resolution_m
-    distance = ndimage.distance_transform_edt(~observed) * geometry.resolution_m
     unseen = (np.hypot(xs, ys) < blind) & (distance > gap_m)
+    if viewed is not None:
+        unseen &= viewed
     if unseen.any():
         to_unseen = ndimage.distance_transform_edt(~unseen) * geometry.resolution_m
         unseen |= ~observed & (to_unseen <= gap_m)

@@ -99,13 +99,28 @@ def test_a_ditch_in_the_blind_disc_that_no_scan_saw_is_unseen(width_m, pitch_rad
 
 def test_flat_ground_seen_by_the_memory_is_not_unseen() -> None:
     """Ahead the memory saw the ground; behind lies the first scan's own blind disc, which no
-    scan saw (and stays unseen)."""
+    scan could have seen (a robot cannot have seen where it started): neither is unseen."""
     maps, _ = _approach(1.2, 0.0)
-    cx, _ = maps[-1].geometry.cell_centres()
-    unseen = maps[-1]["unseen"] > 0
-    assert not unseen[cx >= 0.0].any()
-    assert not (maps[-1]["negative_obstacle"][cx >= 0.0] > 0).any()
-    assert unseen[(cx > -2.0) & (cx < -0.6)].any()
+    assert not (maps[-1]["unseen"] > 0).any()
+    assert not (maps[-1]["negative_obstacle"] > 0).any()
+
+
+def test_a_robot_that_has_not_moved_has_no_unseen_ground_in_its_disc() -> None:
+    """Frames of a bag from one place, a ditch 1-2.2 m ahead: every remembered scan was as blind
+    there as this one, so that part is not suspect; only the 0.5 m margin of the ditch's stretch
+    beyond the disc (a hole there) reaches into it."""
+    from gpnav.mapping.memory import PointMemory
+    from gpnav.mapping.pipeline import map_scan
+
+    g = GridGeometry.centred(40, 40, 0.05)
+    xs, _ = g.cell_centres()
+    terrain = Terrain(np.where((xs >= 1.0) & (xs <= 2.2), -2.0, 0.0), g, "ditch")
+    cfg = GpnavConfig()
+    memory = PointMemory(cfg.preprocess.memory_scans)
+    for _ in range(3):
+        local_map = map_scan(Lidar().scan_at(terrain, 0.0, 0.0, 0.6), cfg, None, memory)
+    cx, cy = local_map.geometry.cell_centres()
+    assert not (local_map["unseen"][np.hypot(cx, cy) < 1.9] > 0).any()
 
 
 def test_the_blind_disc_of_unseen_ground_follows_the_tilt() -> None:
