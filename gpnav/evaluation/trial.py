@@ -19,9 +19,10 @@ The loop, at the controller's rate (20 Hz):
    plan keeps the old path (a look whose path is no longer clear drops it); with none left the
    robot backs up for ``recovery_reverse_s`` (at ``recovery_speed_mps``) before it tries again,
    since a robot whose own cell the map deems untraversable never gets a path where it stands,
-   and an edge it stands at is in its blind disc. It backs up only over ground it has driven
-   (every point of the stretch behind it within ``_RETRACE_TOLERANCE_M`` of its own estimated
-   track): reversing is blind.
+   and an edge it stands at is in its blind disc. A method that looks (gp-rrt) backs up only
+   over ground it has driven (every point of the stretch behind it within
+   ``_RETRACE_TOLERANCE_M`` of its own estimated track): reversing is blind. The baselines back
+   up as before (with the restriction, grid-rrt ended no_path in 9 of 30 T4 trials).
 4. The waypoint follower turns the estimate into (v, w); the physics advances one control period.
 
 Mapping and planning take no simulated time (the simulation waits for them), so the real-time
@@ -368,11 +369,15 @@ class _ClosedLoop:
             return None
         self.plan_waypoints.append(np.zeros((0, 3)))
         self.failed_in_row += 1
-        if self.follower.done and self._driven_behind():  # no path: back up, then retry
+        if self.follower.done and self._may_back_up():  # no path: back up, then retry
             self.reverse_until = self.now + tc.recovery_reverse_s
         return "no_path" if self.failed_in_row >= tc.max_failed_plans else None
 
-    def _driven_behind(self) -> bool:
+    def _may_back_up(self) -> bool:
+        """A method that looks (it maps the drops and unseen ground it must not drive into)
+        backs up only over ground it has driven; the baselines back up as they always did."""
+        if not hasattr(self.strategy, "look"):
+            return True
         tc, est = self.tc, self.est
         track = np.column_stack([self.log["est_x"], self.log["est_y"]])
         length = tc.recovery_speed_mps * tc.recovery_reverse_s
