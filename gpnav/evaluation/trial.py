@@ -279,12 +279,17 @@ class _ClosedLoop:
         tc = self.tc
         return (
             tc.rescan_distance_m > 0
-            and hasattr(self.strategy, "look")
+            and self._can_look
             and not self.follower.done
             and self.scan_xy is not None
             and math.hypot(*(self.est[:2] - self.scan_xy)) >= tc.rescan_distance_m
             and self._may_scan()
         )
+
+    @property
+    def _can_look(self) -> bool:
+        """The method can keep its path on a new map (``Method``'s optional ``look``)."""
+        return hasattr(self.strategy, "look")
 
     def _may_scan(self) -> bool:
         """Not too soon after the last scan (``min_replan_interval_s``), nor while backing up."""
@@ -376,7 +381,7 @@ class _ClosedLoop:
     def _may_back_up(self) -> bool:
         """A method that looks (it maps the drops and unseen ground it must not drive into)
         backs up only over ground it has driven; the baselines back up as they always did."""
-        if not hasattr(self.strategy, "look"):
+        if not self._can_look:
             return True
         tc, est = self.tc, self.est
         track = np.column_stack([self.log["est_x"], self.log["est_y"]])

@@ -197,19 +197,20 @@ def map_scan(
 
     t0 = time.perf_counter()
     points = preprocess(scan, cfg.preprocess, cfg.grid)
+    geometry = grid_geometry(cfg)
     viewed = None
     if memory is not None and scan.pose is not None:
         # an earlier scan's beams reach the ground beyond its blind disc on level ground
         half_fov = np.deg2rad(cfg.lidar.vertical_fov_deg) / 2
         inner = cfg.robot.sensor_height_m / np.tan(half_fov) + cfg.grid.resolution_m
-        viewed = memory.viewed(scan.pose, grid_geometry(cfg), inner, cfg.preprocess.max_range_m)
-        points = memory.merge(points, scan.pose, grid_geometry(cfg))
+        viewed = memory.viewed(scan.pose, geometry, inner, cfg.preprocess.max_range_m)
+        points = memory.merge(points, scan.pose, geometry)
     bound = landing = None
     if cfg.preprocess.negative_obstacles:
         bound, landing = scan_sight_lines(scan, cfg)
     known = None
     if memory is not None and scan.pose is not None:
-        known = memory.recall_drops(scan.pose, grid_geometry(cfg))
+        known = memory.recall_drops(scan.pose, geometry)
     t1 = time.perf_counter()
     local_map = map_points(
         points,

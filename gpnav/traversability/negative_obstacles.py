@@ -230,10 +230,9 @@ def unseen_ground(
     distance, (rows, cols) = ndimage.distance_transform_edt(~observed, return_indices=True)
     distance = distance * geometry.resolution_m
     # h over the ground seen nearest: a ditch's unseen floor must not widen the disc
-    h = np.maximum(-np.asarray(elevation_m, dtype=np.float64)[rows, cols], 0.1)
-    half_fov = np.deg2rad(lidar.vertical_fov_deg) / 2
-    blind = h / np.tan(np.maximum(half_fov - ring_elevation, 0.05)) + geometry.resolution_m
-    unseen = (np.hypot(xs, ys) < blind) & (distance > gap_m)
+    nearest = np.asarray(elevation_m, dtype=np.float64)[rows, cols]
+    r, _, blind = _blind_disc(nearest, geometry, lidar, ring_elevation)
+    unseen = (r < blind) & (distance > gap_m)
     if viewed is not None:
         unseen &= viewed
     if unseen.any():
@@ -243,15 +242,19 @@ def unseen_ground(
 
 
 def _blind_disc(
-    elevation_m: np.ndarray, geometry: GridGeometry, lidar: LidarConfig, tilt_rad: float
+    elevation_m: np.ndarray,
+    geometry: GridGeometry,
+    lidar: LidarConfig,
+    tilt_rad: float | np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per cell (H x W): range from the sensor, the sensor's height h above the ground
-    ``elevation_m`` and the radius of the blind disc there: the lowest beam, tilted by
-    ``tilt_rad``, meets ground h below the sensor at h / tan(fov / 2 - tilt), plus a cell."""
+    ``elevation_m`` and the radius of the blind disc there: the lowest beam, tilted up by
+    ``tilt_rad`` (one angle, or one per cell), meets ground h below the sensor at
+    h / tan(fov / 2 - tilt), plus a cell."""
     xs, ys = geometry.cell_centres()
     h = np.maximum(-np.asarray(elevation_m, dtype=np.float64), 0.1)
     half_fov = np.deg2rad(lidar.vertical_fov_deg) / 2
-    blind = h / np.tan(max(half_fov - tilt_rad, 0.05)) + geometry.resolution_m
+    blind = h / np.tan(np.maximum(half_fov - tilt_rad, 0.05)) + geometry.resolution_m
     return np.hypot(xs, ys), h, blind
 
 
