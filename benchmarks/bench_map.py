@@ -9,7 +9,8 @@ preprocessed points:
   training points (learned), 50 Adam steps at lr 0.1, float32, prediction with ``model.eval()``.
 
 RMSE is over the cells that hold a point. Run:  python benchmarks/bench_map.py [--frames N]
-(``--gradient``: the collapsed bound's closed-form gradient against autograd).
+(``--gradient``: the collapsed bound's closed-form gradient against autograd; ``--convergence``:
+each warm fit's bound against a converged fit's, on these frames and on an env B drive).
 """
 
 from __future__ import annotations
@@ -134,10 +135,79 @@ def accuracy(frames: int) -> None:
             )
 
 
+class RecordingMap(SGPElevationMap):
+    """An SGP map that keeps every point set it was fitted to (standing start included)."""
+
+    def __init__(self, config) -> None:
+        super().__init__(config)
+        self.fitted: list[np.ndarray] = []
+
+    def fit(self, points: np.ndarray):
+        self.fitted.append(np.array(points))
+        return super().fit(points)
+
+
+def env_b_drive(frames: int) -> tuple[GpnavConfig, list[Scan]]:
+    """Scans every 1.4 m (env B's replanning distance) along T3's straight line, with env B's
+    preset (300 inducing points), as a trial's plans see them."""
+    from gpnav.simulation.environments import ENV_PRESETS, TASKS, environment
+
+    cfg = merge(GpnavConfig(), ENV_PRESETS["B"])
+    env_b, task = environment("B"), TASKS["T3"]
+    terrain = Terrain(env_b.heights, env_b.geometry, env_b.name)  # the raster a trial scans
+    start, goal = np.array(task.start_xy), np.array(task.goal_xy)
+    heading = (goal - start) / np.linalg.norm(goal - start)
+    yaw = float(np.arctan2(heading[1], heading[0]))
+    lidar = Lidar(cfg.lidar)
+    scans = []
+    for i in range(frames):
+        x, y = start + heading * 1.4 * i
+        scans.append(lidar.scan_at(terrain, x, y, 0.6, 0.0, 0.0, yaw, index=i, stamp_ns=i))
+    return cfg, scans
+
+
+def convergence(bowl_scans: list[Scan], drive_frames: int) -> None:
+    """Each warm fit's bound against a fit of the same points run to convergence from a cold
+    start (500 iterations, tolerances 1e-10 / 1e-14), on the bowl frames (the default 100
+    inducing points) and on an env B drive (300)."""
+    from gpnav.mapping.memory import PointMemory
+
+    print("\nwarm fits against converged ones (bound per point, nats)")
+    print(f"{'frames':<22}{'max gap %':>10}{'median gap %':>13}{'evaluations':>12}{'fit ms':>8}")
+    drive_cfg, drive_scans = env_b_drive(drive_frames)
+    for name, cfg, scans in (
+        ("bowl, 100 inducing", GpnavConfig(), bowl_scans),
+        ("env B, 300 inducing", drive_cfg, drive_scans),
+    ):
+        model, memory = RecordingMap(cfg.sgp), PointMemory(cfg.preprocess.memory_scans)
+        for scan in scans:
+            map_scan(scan, cfg, model, memory)
+        tight = {"iterations": 500, "warm_iterations": 500}
+        tight |= {"tolerance_grad": 1e-10, "tolerance_change": 1e-14}
+        converged_cfg = merge(cfg.sgp, tight)
+        warm = SGPElevationMap(cfg.sgp)
+        gaps, evaluations, times = [], [], []
+        for i, points in enumerate(model.fitted):
+            t0 = time.perf_counter()
+            warm.fit(points)
+            elapsed = time.perf_counter() - t0
+            reference = SGPElevationMap(converged_cfg)
+            reference.fit(points)
+            best = reference.bound()
+            gaps.append(max(best - warm.bound(), 0.0) / abs(best) * 100)
+            if i > 0:
+                evaluations.append(warm.fit_info["evaluations"])
+                times.append(elapsed)
+        print(
+            f"{name:<22}{max(gaps):>10.2f}{np.median(gaps):>13.3f}"
+            f"{np.median(evaluations):>12.1f}{np.median(times) * 1e3:>8.1f}"
+        )
+
+
 def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
     """Bound + gradient per evaluation: closed form against autograd, at the frames' fitted
     hyperparameters, for 100 and 300 inducing points."""
-    from gpnav.mapping.sgp import SGPRModel
+    from gpnav.mapping.sgp import SGPRModel, _collapsed_bound, _FitData, _kernel_values
 
     print("\nbound + gradient, ms per evaluation (median): closed form / autograd")
     for inducing in (100, 300):
@@ -149,13 +219,16 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
             x, y, u = model._data
             gp = SGPRModel(x, y, u, sgp)
             gp.set_hyperparameters(model.hyperparameters)
-            variants = ((closed, gp.collapsed_bound), (auto, gp.autograd_bound))
-            for times, bound in variants:
-                for _ in range(repeats):
-                    gp.zero_grad()
-                    t0 = time.perf_counter()
-                    bound(x, y, u).backward()
-                    times.append(time.perf_counter() - t0)
+            data = _FitData.of(x, y, u, sgp.mean)
+            values = _kernel_values(model.hyperparameters)
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                _collapsed_bound(data, sgp.kernel, sgp.jitter, values, gradient=True)
+                closed.append(time.perf_counter() - t0)
+                gp.zero_grad()
+                t0 = time.perf_counter()
+                gp.autograd_bound(x, y, u).backward()
+                auto.append(time.perf_counter() - t0)
         c, a = np.median(closed) * 1e3, np.median(auto) * 1e3
         print(f"  {inducing} inducing, {len(x)} points: {c:.2f} / {a:.2f}  ({a / c:.2f}x)")
 
@@ -170,6 +243,9 @@ def main() -> None:
     )
     parser.add_argument(
         "--gradient", action="store_true", help="also: closed-form vs autograd bound gradient"
+    )
+    parser.add_argument(
+        "--convergence", action="store_true", help="also: warm fits against converged ones"
     )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -225,6 +301,9 @@ def main() -> None:
 
     if args.gradient:
         gradient_timing(scans[1:], cfg)
+
+    if args.convergence:
+        convergence(scans, 16)
 
     if args.sweep:
         print("\nsweep (warm frames): inducing, voxel -> median total ms, RMSE m")

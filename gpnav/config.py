@@ -75,11 +75,12 @@ class SGPConfig:
     mean: MeanFunction = "linear"  # linear (a learned plane: tilted ground, no rim) | constant
     inducing_points: int = 100  # chosen by measured accuracy and time (benchmarks/bench_map.py)
     max_points: int = 800  # random subset used for the fit (seeded); 0 uses all
-    # L-BFGS (strong Wolfe) iterations on the collapsed bound: at most this many on a cold start,
-    # and from the previous frame's values; the fit stops earlier at convergence (tolerances).
+    # BFGS iterations on the collapsed bound (the mean profiled out): at most this many on a cold
+    # start, and from the previous frame's values and curvature; the fit stops earlier at
+    # convergence: the gradient over the log values, or a step's predicted gain, per point (nats)
     iterations: int = 60
     warm_iterations: int = 5
-    tolerance_grad: float = 1e-3  # on the bound per point (nats)
+    tolerance_grad: float = 1e-3
     tolerance_change: float = 1e-7
     initial_lengthscale_m: float = 1.0
     min_noise_m2: float = 1e-6

@@ -11,11 +11,14 @@ approximation is Titsias' SGPR (``gpytorch.kernels.InducingPointKernel``) with m
 inputs U taken from the data by farthest-point sampling.
 Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; RQ's alpha)
 live in GPyTorch's kernel, mean and likelihood modules (with their constraints) and maximise
-Titsias' collapsed bound by L-BFGS; the bound and its gradient are computed in closed form
-(``_CollapsedBound``: 1.4-1.6x faster an evaluation than autograd through the Cholesky factors,
-``benchmarks/bench_map.py --gradient``). A persistent model warm-starts each frame from the
-previous frame's values (a fresh optimiser each frame, so a frame's fit depends only on those
-values and its points), so a sequence needs few iterations.
+Titsias' collapsed bound. The mean is profiled out exactly (its generalised least-squares fit
+for the kernel values, from the bound's own factors), so the search runs over the log kernel
+values only; the bound and its gradient are computed in closed form (``_collapsed_bound``,
+checked against autograd through GPyTorch's kernel in the tests). BFGS with box bounds and a
+backtracking line search takes them to convergence; a persistent model warm-starts each frame
+from the previous frame's values and the curvature its fit ended with (a 3 x 3 inverse Hessian,
+recorded in the frame file), so a frame converges in a few evaluations (``bench_map.py
+--convergence``) and a resumed sequence fits exactly as an uninterrupted one.
 
 Prediction uses the same SGPR posterior in closed form (plain torch, float64), which is cheaper
 than GPyTorch's prediction path and also gives the analytic gradient of the mean::
@@ -35,16 +38,15 @@ from every point the variance returns to the prior s, which is what the uncertai
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields
+from typing import NamedTuple
 
 import gpytorch
 import numpy as np
 import torch
 from gpytorch.constraints import GreaterThan, Interval
-from linear_operator.utils.warnings import NumericalWarning
 
 from gpnav.config import SGPConfig
 from gpnav.errors import ConfigError, FitError
@@ -52,6 +54,9 @@ from gpnav.errors import ConfigError, FitError
 KERNELS = ("se", "matern32", "matern52", "rq")
 _MAX_LENGTHSCALE_M = 50.0
 _MAX_OUTPUTSCALE_M2 = 100.0
+_MAX_NOISE_M2 = 100.0
+_MIN_ALPHA, _MAX_ALPHA = 1e-2, 1e3  # the RQ kernel's shape
+_LINE_SEARCH_STEPS = 10  # halvings of a quasi-Newton step before the fit stops
 _PREDICT_CHUNK = 16384
 
 
@@ -170,148 +175,190 @@ def _frobenius(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     return torch.dot(x.reshape(-1), y.reshape(-1))
 
 
-class _CollapsedBound(torch.autograd.Function):
-    """Titsias' collapsed bound F (see ``SGPRModel.collapsed_bound``) with its gradient in
-    closed form: O(n m^2) matrix products and no graph through the Cholesky factors.
+@dataclass
+class _FitData:
+    """One fit's points, the mean's design matrix and the squared distances every bound
+    evaluation of the fit shares (``sq_dist_uf`` column-major, as the solves want it)."""
 
-    With K = Kuu, P = Kuf, M = sn^2 K + P P^T, alpha = M^-1 P r and S = Qff + sn^2 I::
+    x: torch.Tensor  # (n, 2)
+    y: torch.Tensor  # (n,)
+    u: torch.Tensor  # (m, 2) inducing inputs
+    design: torch.Tensor  # (n, k): 1 (constant mean) or 1, x, y (linear mean)
+    sq_dist_uu: torch.Tensor  # (m, m)
+    sq_dist_uf: torch.Tensor  # (m, n)
+
+    @classmethod
+    def of(cls, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, mean: str) -> _FitData:
+        columns = [torch.ones(len(x), 1, dtype=x.dtype)] + ([x] if mean == "linear" else [])
+        return cls(x, y, u, torch.cat(columns, dim=1), _sq_dist(u, u), _sq_dist(x, u).T)
+
+
+class _Bound(NamedTuple):
+    """What ``_collapsed_bound`` gives: F (nats), the mean's coefficients, dF/d(kernel values)
+    and the posterior's factors (L, LB, c = LB^-1 A r / sn, B^-1) where the gradient was asked."""
+
+    value: float
+    mean: torch.Tensor
+    gradient: np.ndarray | None
+    factors: tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor] | None
+
+
+def _collapsed_bound(
+    data: _FitData,
+    kernel: str,
+    jitter: float,
+    kernel_values: tuple[float, float, float, float | None],
+    mean: torch.Tensor | None = None,
+    gradient: bool = False,
+) -> _Bound:
+    """Titsias' collapsed bound F (nats; see ``SGPRModel.collapsed_bound``) at the kernel values
+    (length-scale, output scale, noise, RQ alpha or None) and the mean's coefficients ``mean``
+    (k,), or at the best ones for those values when None: the mean enters F only through
+    log N(y | H mean, S), S = Qff + sn^2 I, so its optimum is the generalised least-squares fit
+    (H^T S^-1 H)^-1 H^T S^-1 y, exact, from the same factors. With ``gradient``, also
+    dF/d(l, s, sn^2[, alpha]) and the factors the posterior is made of (``_posterior``).
+
+    The gradient is in closed form; with the mean at its optimum it is also the gradient of the
+    profiled bound (envelope theorem). With K = Kuu, P = Kuf, M = sn^2 K + P P^T,
+    alpha = M^-1 P r and residual r::
 
         dF/dK   = 1/2 L^-T (I - B^-1 - A A^T) L^-1 - 1/2 alpha alpha^T
         dF/dP   = L^-T (A - B^-1 A) / sn + alpha (r - P^T alpha)^T / sn^2
         dF/dsn2 = -(n - m) / (2 sn^2) - tr(B^-1) / (2 sn^2) + (r.r - r.P^T alpha) / (2 sn^4)
                   - |L^T alpha|^2 / (2 sn^2) + (n s - sn^2 sum A^2) / (2 sn^4)
-        dF/dr   = -S^-1 r = -(r - P^T alpha) / sn^2
 
     and the kernel hyperparameters through dK and dP (both s g(d2 / l^2), elementwise), plus
     dF/ds's direct -n / (2 sn^2) from the trace term. Inverses are triangular solves; dF/dP is
-    never formed (its rank-one part enters the sums as matrix-vector products), and the m x n
-    matrices are kept column-major (``sq_dist_uf`` as the transpose of an n x m one), as the
-    solves want them: the cost is the three m x n products and a few elementwise passes.
+    never formed (its rank-one part enters the sums as matrix-vector products): the cost is
+    the three m x n products and a few elementwise passes.
     """
+    ell, s, sn2, a_rq = kernel_values
+    y, design = data.y, data.design
+    n, m = len(y), len(data.sq_dist_uu)
+    sn = math.sqrt(sn2)
+    eye = torch.eye(m, dtype=y.dtype)
+    g_uu, h_uu, d_uu = _profile_terms(kernel, data.sq_dist_uu, ell, a_rq)
+    g_uf, h_uf, d_uf = _profile_terms(kernel, data.sq_dist_uf, ell, a_rq)
+    kuu = s * (g_uu + jitter * eye)
+    lu = torch.linalg.cholesky(kuu)
+    a0 = torch.linalg.solve_triangular(lu, g_uf, upper=False)  # A = a0 s / sn
+    scale = s / sn
+    aat = (a0 @ a0.T).mul_(scale**2)
+    lb = torch.linalg.cholesky(eye + aat)
+    columns = torch.cat([design, y[:, None]], dim=1)  # V = [H, y]
+    av = (a0 @ columns).mul_(scale)  # A V
+    cv = torch.linalg.solve_triangular(lb, av, upper=False)  # LB^-1 A V
+    k = design.shape[1]
+    if mean is None:
+        gram = (columns.T @ columns - cv.T @ cv) / sn2  # V^T S^-1 V
+        # least squares: a design of collinear points (all on a line, all at one place) is
+        # singular, and any of its solutions draws the same mean at the points
+        mean = torch.linalg.lstsq(gram[:k, :k], gram[:k, k:], driver="gelsd").solution[:, 0]
+    weights = torch.cat([-mean, torch.ones(1, dtype=y.dtype)])  # r = V weights
+    residual = columns @ weights
+    ar = av @ weights
+    c = (cv @ weights) / sn
+    rr = float(residual @ residual)
+    a2 = float(aat.diagonal().sum())
+    bound = (
+        -0.5 * n * math.log(2.0 * math.pi)
+        - 0.5 * n * math.log(sn2)
+        - float(lb.diagonal().log().sum())
+        - 0.5 * rr / sn2
+        + 0.5 * float(c @ c)
+        - 0.5 * (n * s - sn2 * a2) / sn2
+    )
+    if not gradient:
+        return _Bound(bound, mean, None, None)
+    lu_t = lu.T
+    b_inv = torch.cholesky_inverse(lb)
+    alpha = torch.linalg.solve_triangular(lu_t, (b_inv @ ar)[:, None], upper=True)[:, 0] / sn
+    s_inv_r = (residual - s * (alpha @ g_uf)) / sn2  # S^-1 r
+    # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, column-major as g_uf
+    x = eye - b_inv
+    w = torch.linalg.solve_triangular(lu_t, x, upper=True).mul_(s / sn2)
+    w_p = (a0.T @ w.T).T
+    # L^-T X L^-1 = L^-T (L^-T X)^T for the symmetric X = I - B^-1 - A A^T
+    half = torch.linalg.solve_triangular(lu_t, x.sub_(aat), upper=True)
+    g_k = torch.linalg.solve_triangular(lu_t, half.T, upper=True).mul_(0.5)
+    g_k.addr_(alpha, alpha, alpha=-0.5)
 
-    @staticmethod
-    def forward(  # type: ignore[override]
-        ctx: torch.autograd.function.FunctionCtx,
-        residual: torch.Tensor,
-        lengthscale: torch.Tensor,
-        outputscale: torch.Tensor,
-        noise: torch.Tensor,
-        alpha: torch.Tensor,
-        sq_dist_uu: torch.Tensor,
-        sq_dist_uf: torch.Tensor,
-        kernel: str,
-        jitter: float,
-    ) -> torch.Tensor:
-        ell, s, sn2 = float(lengthscale), float(outputscale), float(noise)
-        a_rq = float(alpha) if kernel == "rq" else None
-        n, m = len(residual), len(sq_dist_uu)
-        sn = math.sqrt(sn2)
-        eye = torch.eye(m, dtype=residual.dtype)
-        g_uu, h_uu, d_uu = _profile_terms(kernel, sq_dist_uu, ell, a_rq)
-        g_uf, h_uf, d_uf = _profile_terms(kernel, sq_dist_uf, ell, a_rq)
-        kuu = s * (g_uu + jitter * eye)
-        lu = torch.linalg.cholesky(kuu)
-        a0 = torch.linalg.solve_triangular(lu, g_uf, upper=False)  # A = a0 s / sn
-        scale = s / sn
-        aat = (a0 @ a0.T).mul_(scale**2)
-        lb = torch.linalg.cholesky(eye + aat)
-        ar = (a0 @ residual).mul_(scale)
-        c = torch.linalg.solve_triangular(lb, ar[:, None], upper=False)[:, 0] / sn
-        rr = residual @ residual
-        a2 = aat.diagonal().sum()
-        bound = (
-            -0.5 * n * math.log(2.0 * math.pi)
-            - 0.5 * n * math.log(sn2)
-            - lb.diagonal().log().sum()
-            - 0.5 * rr / sn2
-            + 0.5 * (c @ c)
-            - 0.5 * (n * s - sn2 * a2) / sn2
-        )
-        ctx.kernel, ctx.a_rq, ctx.sizes = kernel, a_rq, (n, m, ell, s, sn2)
-        saved = [residual, g_uu, h_uu, g_uf, h_uf, kuu, lu, a0, aat, lb, ar, rr]
-        if kernel == "rq":
-            saved += [d_uu, d_uf]
-        ctx.save_for_backward(*saved)
-        return bound
+    def g_p_dot(other: torch.Tensor) -> float:  # sum(dF/dP * other), other m x n
+        return float(_frobenius(w_p, other) + alpha @ (other @ s_inv_r))
 
-    @staticmethod
-    def backward(  # type: ignore[override]
-        ctx: torch.autograd.function.FunctionCtx, grad: torch.Tensor
-    ) -> tuple[torch.Tensor | None, ...]:
-        residual, g_uu, h_uu, g_uf, h_uf, kuu, lu, a0, aat, lb, ar, rr = ctx.saved_tensors[:12]
-        n, m, ell, s, sn2 = ctx.sizes
-        sn = math.sqrt(sn2)
-        eye = torch.eye(m, dtype=a0.dtype)
-        lu_t = lu.T
-        b_inv = torch.cholesky_inverse(lb)
-        alpha = torch.linalg.solve_triangular(lu_t, (b_inv @ ar)[:, None], upper=True)[:, 0] / sn
-        s_inv_r = (residual - s * (alpha @ g_uf)) / sn2  # S^-1 r
-        # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, column-major as g_uf
-        x = eye - b_inv
-        w = torch.linalg.solve_triangular(lu_t, x, upper=True).mul_(s / sn2)
-        w_p = (a0.T @ w.T).T
-        # L^-T X L^-1 = L^-T (L^-T X)^T for the symmetric X = I - B^-1 - A A^T
-        half = torch.linalg.solve_triangular(lu_t, x.sub_(aat), upper=True)
-        g_k = torch.linalg.solve_triangular(lu_t, half.T, upper=True).mul_(0.5)
-        g_k.addr_(alpha, alpha, alpha=-0.5)
-
-        def g_p_dot(other: torch.Tensor) -> torch.Tensor:  # sum(dF/dP * other), other m x n
-            return _frobenius(w_p, other) + alpha @ (other @ s_inv_r)
-
-        a2 = aat.diagonal().sum()
-        d_noise = (
-            -0.5 * (n - m) / sn2
-            - 0.5 * b_inv.diagonal().sum() / sn2
-            + 0.5 * (rr - s * (g_uf @ residual) @ alpha) / sn2**2
-            - 0.5 * (alpha @ kuu @ alpha) / sn2
-            + 0.5 * (n * s - sn2 * a2) / sn2**2
-        )
-        d_scale = -0.5 * n / sn2 + _frobenius(g_k, kuu) / s + g_p_dot(g_uf)
-        # dK/dl = s g'(d2) * (-2 d2 / l), the jitter does not depend on l
-        d_length = -2.0 * s / ell * (_frobenius(g_k, h_uu) + g_p_dot(h_uf))
-        d_alpha = None
-        if ctx.kernel == "rq":
-            a_rq = ctx.a_rq
-            d_uu, d_uf = ctx.saved_tensors[12:]
-            d_alpha = (
-                grad
-                * s
-                * (
-                    _frobenius(g_k, _alpha_derivative(d_uu, g_uu, a_rq))
-                    + g_p_dot(_alpha_derivative(d_uf, g_uf, a_rq))
-                )
+    d_noise = (
+        -0.5 * (n - m) / sn2
+        - 0.5 * float(b_inv.diagonal().sum()) / sn2
+        + 0.5 * (rr - s * float((g_uf @ residual) @ alpha)) / sn2**2
+        - 0.5 * float(alpha @ kuu @ alpha) / sn2
+        + 0.5 * (n * s - sn2 * a2) / sn2**2
+    )
+    d_scale = -0.5 * n / sn2 + float(_frobenius(g_k, kuu)) / s + g_p_dot(g_uf)
+    # dK/dl = s g'(d2) * (-2 d2 / l), the jitter does not depend on l
+    d_length = -2.0 * s / ell * (float(_frobenius(g_k, h_uu)) + g_p_dot(h_uf))
+    grads = [d_length, d_scale, d_noise]
+    if kernel == "rq":
+        grads.append(
+            s
+            * (
+                float(_frobenius(g_k, _alpha_derivative(d_uu, g_uu, a_rq)))
+                + g_p_dot(_alpha_derivative(d_uf, g_uf, a_rq))
             )
-        return (
-            -grad * s_inv_r,
-            grad * d_length,
-            grad * d_scale,
-            grad * d_noise,
-            d_alpha,
-            None,
-            None,
-            None,
-            None,
         )
+    return _Bound(bound, mean, np.array(grads), (lu, lb, c, b_inv))
 
 
-class _BelowFloor(Exception):
-    """The bound at a fit's start lies below the floor it had to reach (``_learn``)."""
+def _posterior(
+    u: torch.Tensor, lu: torch.Tensor, lb: torch.Tensor, c: torch.Tensor, b_inv: torch.Tensor
+) -> dict[str, torch.Tensor] | None:
+    """The SGPR posterior (see the module docstring) from the bound's factors L = chol Kuu,
+    LB = chol B, c = LB^-1 A r / sn and B^-1; None where it is not finite."""
+    w = torch.linalg.solve_triangular(
+        lu.T, torch.linalg.solve_triangular(lb.T, c[:, None], upper=True), upper=True
+    )[:, 0]
+    if not bool(torch.isfinite(w).all()):
+        return None
+    # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1,
+    # by two triangular solves: L^-T (L^-T X)^T for the symmetric X
+    eye = torch.eye(len(u), dtype=lu.dtype)
+    half = torch.linalg.solve_triangular(lu.T, eye - b_inv, upper=True)
+    cov = torch.linalg.solve_triangular(lu.T, half.T, upper=True)
+    return {"u": u, "c": 0.5 * (cov + cov.T), "w": w}
 
 
-def _bound_at(
-    model: SGPRModel,
-    x: torch.Tensor,
-    y: torch.Tensor,
-    u: torch.Tensor,
-    sq_dists: tuple[torch.Tensor, torch.Tensor],
-    h: Hyperparameters,
-) -> float:
-    """The collapsed bound (nats) at ``h``; -inf where it cannot be evaluated."""
-    model.set_hyperparameters(h)
+def _quasi_newton_step(
+    inverse_hessian: np.ndarray | None, grad: np.ndarray, blocked: np.ndarray
+) -> np.ndarray:
+    """The quasi-Newton step -H g over the values not held at a bound (``blocked``): the Newton
+    step of the free values' own Hessian block (the inverse of the free block of H^-1); a
+    steepest-descent step of at most 1 in any log value without curvature (None)."""
+    free = ~blocked
+    step = np.zeros_like(grad)
+    if inverse_hessian is None:
+        return np.where(free, -grad, 0.0) / max(1.0, float(np.max(np.abs(grad[free]))))
+    hessian = np.linalg.inv(inverse_hessian)
+    step[free] = -np.linalg.solve(hessian[np.ix_(free, free)], grad[free])
+    return step
+
+
+def _kernel_values(h: Hyperparameters) -> tuple[float, float, float, float | None]:
+    """(length-scale, output scale, noise, RQ alpha or None) of ``h``, as ``_collapsed_bound``
+    takes them."""
+    return h.lengthscale_m, h.outputscale_m2, h.noise_m2, h.alpha
+
+
+def _mean_coefficients(h: Hyperparameters, mean: str) -> torch.Tensor:
+    """The mean function's coefficients for the design matrix of ``_FitData``."""
+    values = [h.mean_m, h.mean_dzdx, h.mean_dzdy] if mean == "linear" else [h.mean_m]
+    return torch.tensor(values, dtype=torch.float64)
+
+
+def _bound_or_inf(data: _FitData, cfg: SGPConfig, h: Hyperparameters) -> float:
+    """The collapsed bound (nats) at ``h``'s kernel values with the best mean for them; -inf
+    where it cannot be evaluated (a Cholesky that fails)."""
     try:
-        with torch.no_grad():
-            value = float(model.collapsed_bound(x, y, u, sq_dists))
-    except (RuntimeError, ValueError):  # a Cholesky that failed
+        value = _collapsed_bound(data, cfg.kernel, cfg.jitter, _kernel_values(h))[0]
+    except (RuntimeError, ValueError):
         return -math.inf
     return value if math.isfinite(value) else -math.inf
 
@@ -358,39 +405,23 @@ class SGPRModel(gpytorch.models.ExactGP):
             self.mean_module(inputs), self.covar_module(inputs)
         )
 
-    def collapsed_bound(
-        self,
-        x: torch.Tensor,
-        y: torch.Tensor,
-        u: torch.Tensor,
-        sq_dists: tuple[torch.Tensor, torch.Tensor] | None = None,
-    ) -> torch.Tensor:
+    def collapsed_bound(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> float:
         """Titsias' collapsed evidence lower bound F (nats) of heights y (n,) at x (n, 2), with
-        inducing inputs u (m, 2), from GPyTorch's kernel, mean and likelihood modules::
+        inducing inputs u (m, 2), at the values of GPyTorch's kernel, mean and likelihood
+        modules::
 
             F = log N(y | m(X), Qff + sn^2 I) - tr(Kff - Qff) / (2 sn^2),  Qff = Kfu Kuu^-1 Kuf
 
         in O(n m^2) with A = L^-1 Kuf / sn (L = chol Kuu), B = I + A A^T = LB LB^T and
         c = LB^-1 A r / sn: log|Qff + sn^2 I| = n log sn^2 + 2 sum log diag LB,
         r^T (Qff + sn^2 I)^-1 r = (r.r - c.c) / sn^2, tr Qff = sn^2 sum A^2. The same objective
-        as GPyTorch's SGPR marginal log likelihood (times n), without its dense n x n path, and
-        its gradient in closed form (``_CollapsedBound``). ``sq_dists`` (|u - u'|^2, |u - x|^2)
-        may be given once for the many evaluations of one fit.
+        as GPyTorch's SGPR marginal log likelihood (times n), without its dense n x n path
+        (``_collapsed_bound``, which also gives its gradient in closed form).
         """
-        if sq_dists is None:
-            sq_dists = (_sq_dist(u, u), _sq_dist(x, u).T)
-        base = self.scaled.base_kernel
-        alpha = base.alpha.squeeze() if self.cfg.kernel == "rq" else torch.ones((), dtype=x.dtype)
-        return _CollapsedBound.apply(
-            y - self.mean_module(x),
-            base.lengthscale.squeeze(),
-            self.scaled.outputscale.squeeze(),
-            self.likelihood.noise.squeeze(),
-            alpha,
-            *sq_dists,
-            self.cfg.kernel,
-            self.cfg.jitter,
-        )
+        h = self.hyperparameters()
+        data = _FitData.of(x, y, u, self.cfg.mean)
+        mean = _mean_coefficients(h, self.cfg.mean)
+        return _collapsed_bound(data, self.cfg.kernel, self.cfg.jitter, _kernel_values(h), mean)[0]
 
     def autograd_bound(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The same bound from GPyTorch's kernel forward and plain torch ops, for autograd to
@@ -457,7 +488,8 @@ class SGPElevationMap:
     """The SGP elevation model of one sequence: ``fit(points)`` then ``predict(xy)``.
 
     Keep one instance across frames: each fit warm-starts from the previous frame's
-    hyperparameters (at most ``cfg.warm_iterations`` L-BFGS iterations, ``cfg.iterations`` cold).
+    hyperparameters and the quasi-Newton curvature its fit ended with (at most
+    ``cfg.warm_iterations`` iterations, ``cfg.iterations`` cold).
     """
 
     def __init__(self, config: SGPConfig | None = None) -> None:
@@ -465,21 +497,29 @@ class SGPElevationMap:
         self._model: SGPRModel | None = None
         self._posterior: dict[str, torch.Tensor] | None = None
         self._data: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._inverse_hessian: np.ndarray | None = None
         self.hyperparameters: Hyperparameters | None = None
-        self.fit_info: dict[str, float | int | bool] = {}
+        self.fit_info: dict[str, float | int | bool | list[float]] = {}
 
     def reset(self) -> None:
         """Forget the warm start: the next fit starts cold."""
         self._model = None
+        self._inverse_hessian = None
         self.hyperparameters = None
 
     def warm_start(self, hyperparameters: Hyperparameters | dict[str, float]) -> None:
         """Start the next fit from these values, as if the previous frame had fitted them.
 
-        A warm fit depends only on these values and the new points (the optimiser starts afresh
-        every frame), so a resumed sequence maps exactly as an uninterrupted one.
+        A dict is a frame file's ``hyperparameters``; its ``inverse_hessian`` (``fit_info``'s)
+        carries the optimiser's curvature on. A warm fit depends only on these and the new
+        points, so a resumed sequence maps exactly as an uninterrupted one.
         """
+        self._inverse_hessian = None
         if isinstance(hyperparameters, dict):
+            curvature = hyperparameters.get("inverse_hessian")
+            if curvature is not None:
+                size = math.isqrt(len(curvature))
+                self._inverse_hessian = np.asarray(curvature, dtype=np.float64).reshape(size, size)
             names = {f.name for f in fields(Hyperparameters)}
             hyperparameters = Hyperparameters(
                 **{k: v for k, v in hyperparameters.items() if k in names}
@@ -530,35 +570,37 @@ class SGPElevationMap:
         x = torch.from_numpy(np.ascontiguousarray(pts[:, :2]))
         y = torch.from_numpy(np.ascontiguousarray(pts[:, 2]))
         u = torch.from_numpy(np.ascontiguousarray(inducing))
+        data = _FitData.of(x, y, u, c.mean)
 
         default = self._default_hyperparameters(pts)
         warm = self.hyperparameters is not None
         start, iterations = (
             (self.hyperparameters, c.warm_iterations) if warm else (default, c.iterations)
         )
-        model = self._model_for(x, y, u)
-        sq_dists = (_sq_dist(u, u), _sq_dist(x, u).T)
+        curvature = self._inverse_hessian if warm else None
         # the last frame's values must explain these points at least as well as the data's own
         # (measured: noise at its floor over flat ground, then a pit's rim in view; from there a
         # line search leapt to lengthscale and output scale at their bounds), else start afresh
-        floor = _bound_at(model, x, y, u, sq_dists, default) if warm else -math.inf
-        learned, steps = self._learn(model, x, y, u, sq_dists, start, iterations, floor)
+        floor = _bound_or_inf(data, c, default) if warm else -math.inf
+        learned, steps, posterior = self._learn(data, start, iterations, curvature, floor)
         restarted = learned is None
         if learned is None:
             start = default
-            learned, more = self._learn(model, x, y, u, sq_dists, start, c.iterations)
+            learned, more, posterior = self._learn(data, start, c.iterations, None)
             steps += more
-        fallback = False
-        for h in dict.fromkeys((learned, start, default)):
-            posterior = self._closed_form(x, y, u, h)
-            if posterior is not None:
-                break
-            fallback = True
-        else:
-            self.reset()
-            raise FitError(f"no positive-definite SGP posterior for {len(pts)} points")
+        h, fallback = learned, False
+        if posterior is None:  # the learned values' own factors failed: fall back
+            for h in dict.fromkeys((learned, start, default)):
+                posterior = self._closed_form(x, y, u, h)
+                if posterior is not None:
+                    break
+                fallback = True
+            else:
+                self.reset()
+                raise FitError(f"no positive-definite SGP posterior for {len(pts)} points")
         self._posterior = posterior
         self._data = (x, y, u)
+        self._model_for(x, y, u).set_hyperparameters(h)
         self.hyperparameters = h
         self.fit_info = {
             "points": len(pts),
@@ -568,6 +610,8 @@ class SGPElevationMap:
             "restarted": restarted,
             "fallback": fallback,
         }
+        if self._inverse_hessian is not None:
+            self.fit_info["inverse_hessian"] = [float(v) for v in self._inverse_hessian.ravel()]
         return h
 
     def _model_for(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> SGPRModel:
@@ -581,72 +625,118 @@ class SGPElevationMap:
         self._model = model
         return model
 
+    def _log_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Box bounds of the log hyperparameters (length-scale, output scale, noise[, alpha]):
+        GPyTorch's constraints, just inside their open intervals."""
+        c = self.config
+        lower = [c.min_lengthscale_m, c.min_outputscale_m2, c.min_noise_m2]
+        upper = [_MAX_LENGTHSCALE_M, _MAX_OUTPUTSCALE_M2, _MAX_NOISE_M2]
+        if c.kernel == "rq":
+            lower.append(_MIN_ALPHA)
+            upper.append(_MAX_ALPHA)
+        return np.log(np.array(lower) * 1.01), np.log(np.array(upper) * 0.99)
+
     def _learn(
         self,
-        model: SGPRModel,
-        x: torch.Tensor,
-        y: torch.Tensor,
-        u: torch.Tensor,
-        sq_dists: tuple[torch.Tensor, torch.Tensor],
+        data: _FitData,
         start: Hyperparameters,
-        steps: int,
+        iterations: int,
+        inverse_hessian: np.ndarray | None,
         floor: float = -math.inf,
-    ) -> tuple[Hyperparameters | None, int]:
-        """L-BFGS on the collapsed SGPR bound from ``start``, to convergence or ``steps``
-        iterations; the best values it evaluated (the start when none is finite). Returns
-        (values, bound evaluations); values None, after one evaluation, when the bound at
-        ``start`` (nats; -inf where it cannot be evaluated) lies below ``floor``."""
+    ) -> tuple[Hyperparameters | None, int, dict[str, torch.Tensor] | None]:
+        """Maximise the collapsed bound, the mean profiled out exactly, over the log kernel
+        values (length-scale, output scale, noise[, RQ alpha]) by BFGS with box bounds and a
+        backtracking (Armijo) line search, from ``start`` and the curvature ``inverse_hessian``
+        (None: a scaled identity), for at most ``iterations`` iterations or until the gradient
+        (``tolerance_grad``) or a step's predicted gain (``tolerance_change``, both per point)
+        is small. The curvature it ends with is kept for the next frame. Returns (the values,
+        bound evaluations, their posterior from the last evaluation's factors or None); values
+        None, after one evaluation, when the bound at ``start`` (nats; -inf where it cannot be
+        evaluated) lies below ``floor``.
+        """
         c = self.config
-        model.set_hyperparameters(start)
-        params = [p for p in model.parameters() if p.requires_grad]
-        optimizer = torch.optim.LBFGS(
-            params,
-            lr=1.0,
-            max_iter=steps,
-            tolerance_grad=c.tolerance_grad,
-            tolerance_change=c.tolerance_change,
-            history_size=10,
-            line_search_fn="strong_wolfe",
-        )
+        n = len(data.y)
+        lower, upper = self._log_bounds()
+        start_values = _kernel_values(start)
+        theta = np.log([v if v is not None else 1.0 for v in start_values][: len(lower)])
+        theta = np.clip(theta, lower, upper)
         evaluations = 0
-        # the best values evaluated: a line search on a near-singular bound (flat ground, noise
-        # at its floor) can end far worse than it started (measured: lengthscale at its lower
-        # bound, output scale at its upper one), and a failed Cholesky ends it mid-search
-        best_loss, best = math.inf, start
 
-        def closure() -> torch.Tensor:
-            nonlocal evaluations, best_loss, best
+        def evaluate(t: np.ndarray) -> tuple[float, np.ndarray, _Bound | None]:
+            """-F / n, its gradient over the log values and the bound (None: not evaluable)."""
+            nonlocal evaluations
             evaluations += 1
-            optimizer.zero_grad()
+            values = np.exp(t)
+            alpha = float(values[3]) if c.kernel == "rq" else None
             try:
-                loss = -model.collapsed_bound(x, y, u, sq_dists) / len(y)
+                result = _collapsed_bound(
+                    data, c.kernel, c.jitter, (*map(float, values[:3]), alpha), gradient=True
+                )
             except (RuntimeError, ValueError):  # a Cholesky that failed
-                if evaluations == 1 and floor > -math.inf:
-                    raise _BelowFloor from None
-                raise
-            if evaluations == 1 and floor > (
-                -float(loss.detach()) * len(y) if torch.isfinite(loss) else -math.inf
-            ):
-                raise _BelowFloor
-            if torch.isfinite(loss):
-                loss.backward()
-                value = float(loss.detach())
-                if value < best_loss:
-                    h = model.hyperparameters()
-                    if all(math.isfinite(v) for v in h.to_dict().values()):
-                        best_loss, best = value, h
-            return loss
+                return math.inf, np.zeros_like(t), None
+            if not (math.isfinite(result.value) and np.all(np.isfinite(result.gradient))):
+                return math.inf, np.zeros_like(t), None
+            return -result.value / n, -result.gradient * values / n, result
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", NumericalWarning)
-            try:
-                optimizer.step(closure)
-            except _BelowFloor:
-                return None, evaluations
-            except (RuntimeError, ValueError):
-                pass  # a Cholesky that failed mid-search: the best values so far stand
-        model.set_hyperparameters(best)
-        return best, evaluations
+        loss, grad, result = evaluate(theta)
+        if -loss * n < floor:
+            return None, evaluations, None
+        if result is None:  # not evaluable at the start: the start stands, for the fallbacks
+            self._inverse_hessian = None
+            return start, evaluations, None
+        h_inv = inverse_hessian
+        if h_inv is not None and h_inv.shape != (len(theta), len(theta)):
+            h_inv = None
+        for _ in range(iterations):
+            blocked = ((theta <= lower) & (grad > 0)) | ((theta >= upper) & (grad < 0))
+            g_free = np.where(blocked, 0.0, grad)
+            if np.max(np.abs(g_free)) <= c.tolerance_grad:
+                break
+            scaled = h_inv is None
+            step = _quasi_newton_step(h_inv, grad, blocked)
+            gain = -float(step @ g_free)
+            if gain <= 0.0:  # not a descent direction: forget the curvature
+                h_inv, scaled = None, True
+                step = _quasi_newton_step(None, grad, blocked)
+                gain = -float(step @ g_free)
+            if 0.5 * gain < c.tolerance_change:
+                break
+            t = 1.0
+            for _ in range(_LINE_SEARCH_STEPS):
+                candidate = np.clip(theta + t * step, lower, upper)
+                new_loss, new_grad, new_result = evaluate(candidate)
+                if new_loss <= loss + 1e-4 * float(grad @ (candidate - theta)):
+                    break
+                t *= 0.5
+            else:
+                break  # no decrease along the step: the values stand
+            # the curvature of the free values only: a blocked one's gradient is not its slope
+            s_vec, y_vec = candidate - theta, np.where(blocked, 0.0, new_grad - grad)
+            sy = float(s_vec @ y_vec)
+            if sy > 1e-12:
+                if scaled:  # the first curvature pair sets the scale (Nocedal and Wright, 6.20)
+                    h_inv = np.eye(len(theta)) * sy / float(y_vec @ y_vec)
+                rho = 1.0 / sy
+                v = np.eye(len(theta)) - rho * np.outer(s_vec, y_vec)
+                h_inv = v @ h_inv @ v.T + rho * np.outer(s_vec, s_vec)
+            theta, loss, grad, result = candidate, new_loss, new_grad, new_result
+        self._inverse_hessian = h_inv
+        values = np.exp(theta)
+        coefs = [float(v) for v in result.mean]
+        slope = coefs[1:] if c.mean == "linear" else [0.0, 0.0]
+        return (
+            Hyperparameters(
+                lengthscale_m=float(values[0]),
+                outputscale_m2=float(values[1]),
+                noise_m2=float(values[2]),
+                mean_m=coefs[0],
+                mean_dzdx=slope[0],
+                mean_dzdy=slope[1],
+                alpha=float(values[3]) if c.kernel == "rq" else None,
+            ),
+            evaluations,
+            _posterior(data.u, *result.factors),
+        )
 
     def bound(self, hyperparameters: Hyperparameters | None = None) -> float:
         """The collapsed bound per point (nats) of the last fit's points at ``hyperparameters``
@@ -682,17 +772,8 @@ class SGPElevationMap:
         if info != 0:
             return None
         residual = y - _mean_function(x, h)
-        v = torch.linalg.solve_triangular(lb, (a @ residual)[:, None], upper=False) / sn
-        w = torch.linalg.solve_triangular(
-            lu.T, torch.linalg.solve_triangular(lb.T, v, upper=True), upper=True
-        )[:, 0]
-        if not bool(torch.isfinite(w).all()):
-            return None
-        # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1,
-        # by two triangular solves: L^-T (L^-T X)^T for the symmetric X
-        half = torch.linalg.solve_triangular(lu.T, eye - torch.cholesky_inverse(lb), upper=True)
-        c = torch.linalg.solve_triangular(lu.T, half.T, upper=True)
-        return {"u": u, "c": 0.5 * (c + c.T), "w": w}
+        c = torch.linalg.solve_triangular(lb, (a @ residual)[:, None], upper=False)[:, 0] / sn
+        return _posterior(u, lu, lb, c, torch.cholesky_inverse(lb))
 
     def _k(self, a: torch.Tensor, b: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
         d2 = _sq_dist(a, b) / h.lengthscale_m**2

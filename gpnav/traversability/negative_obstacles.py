@@ -118,13 +118,13 @@ def sight_lines(
     # at each point, the lowest ray of its sector reaching at least as far. The sector offset
     # keeps the running minimum from leaking across sectors; the ray's end height rides along
     # as the imaginary part (NumPy orders complex numbers by their real part first).
-    order = np.lexsort((-r, sector))
-    sector, r, tangent, z = sector[order], r[order], tangent[order], pts[order, 2]
+    r_top = float(r.max()) + 1.0
+    keys = sector * r_top + (r_top - r)  # by sector, then from far to near
+    order = np.argsort(keys, kind="stable")
+    sector, keys, tangent, z = sector[order], keys[order], tangent[order], pts[order, 2]
     spread = float(tangent.max() - tangent.min()) + 1.0
     running_key = np.minimum.accumulate((tangent - sector * spread) + 1j * z)
     running = running_key.real + sector * spread
-    r_top = float(r.max()) + 1.0
-    keys = sector * r_top + (r_top - r)  # ascending
     xs, ys = geometry.cell_centres()
     rc = np.hypot(xs, ys)
     sc = _sector(xs, ys)

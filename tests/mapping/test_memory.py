@@ -48,7 +48,13 @@ def test_memory_fills_the_blind_disc_around_the_robot(make_scan) -> None:
         map_scan(make_scan(flat, x, 0.0, index=k), CFG, memory=memory)
     alone = map_scan(make_scan(flat, 0.0, 0.0, index=2), CFG)
     filled = map_scan(make_scan(flat, 0.0, 0.0, index=2), CFG, memory=memory)
-    assert np.median(filled.sigma[disc]) < 0.5 * np.median(alone.sigma[disc])
+    # the noise floor (sgp.min_noise_m2: the simulated LiDAR has no range noise) is in both maps'
+    # variance; what the memory removes is the GP's own uncertainty about the ground in the disc
+    def latent_sigma(local_map: LocalMap) -> np.ndarray:
+        noise = local_map.hyperparameters["noise_m2"]
+        return np.sqrt(np.maximum(local_map["variance"][disc] - noise, 0.0))
+
+    assert np.median(latent_sigma(filled)) < 0.5 * np.median(latent_sigma(alone))
     truth = flat.height(xs, ys) - (flat.height(0.0, 0.0) + 0.6)
     error = np.abs(filled["elevation"] - truth)[disc]
     assert np.sqrt(np.mean(error**2)) < 0.03

@@ -11,7 +11,16 @@ import torch
 
 from gpnav.config import SGPConfig
 from gpnav.errors import ConfigError, FitError
-from gpnav.mapping.sgp import KERNELS, SGPElevationMap, SGPRModel
+from gpnav.mapping.sgp import (
+    KERNELS,
+    Hyperparameters,
+    SGPElevationMap,
+    SGPRModel,
+    _collapsed_bound,
+    _FitData,
+    _kernel_values,
+    _mean_coefficients,
+)
 
 
 def _bumpy_points(n: int = 400, seed: int = 1) -> np.ndarray:
@@ -166,22 +175,40 @@ def test_model_is_gpytorch_sgpr() -> None:
 
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
-    """The bound's closed-form gradient against autograd through GPyTorch's own kernel forward
-    and a plain Cholesky evaluation of the same bound, for every learned parameter."""
+    """The bound and its closed-form gradient over the kernel values against autograd through
+    GPyTorch's own kernel forward and a plain Cholesky evaluation of the same bound; the mean
+    profiled out is the bound's optimum (autograd finds no slope there)."""
     points = _bumpy_points(300)
     x, y = torch.from_numpy(points[:, :2]), torch.from_numpy(points[:, 2])
     u = x[:30].clone()
     cfg = _config(kernel)
     model = SGPRModel(x, y, u, cfg)
-    params = [p for p in model.parameters() if p.requires_grad]
-    model.collapsed_bound(x, y, u).backward()
-    closed = [p.grad.clone() for p in params]
-    model.zero_grad()
-
+    alpha = 1.5 if kernel == "rq" else None
+    model.set_hyperparameters(Hyperparameters(0.8, 0.3, 1e-3, 0.05, 0.02, -0.01, alpha))
+    h = model.hyperparameters()
+    data = _FitData.of(x, y, u, cfg.mean)
+    given = _mean_coefficients(h, cfg.mean)
+    bound, _, grad, _ = _collapsed_bound(
+        data, kernel, cfg.jitter, _kernel_values(h), given, gradient=True
+    )
+    base = model.scaled.base_kernel
+    modules = [(base, "lengthscale"), (model.scaled, "outputscale"), (model.likelihood, "noise")]
+    if kernel == "rq":
+        modules.append((base, "alpha"))
+    raws = [getattr(m, f"raw_{name}") for m, name in modules]
     reference = model.autograd_bound(x, y, u)
-    reference.backward()
-    with torch.no_grad():
-        bound = float(model.collapsed_bound(x, y, u))
     assert bound == pytest.approx(float(reference.detach()), rel=1e-9)
-    for mine, theirs in zip(closed, (p.grad for p in params), strict=True):
-        torch.testing.assert_close(mine, theirs, rtol=1e-6, atol=1e-8)
+    by_raw = torch.autograd.grad(reference, raws)
+    for (module, name), raw, d_raw, mine in zip(modules, raws, by_raw, grad, strict=True):
+        value_by_raw = torch.autograd.grad(getattr(module, name).sum(), raw)[0]
+        assert mine == pytest.approx(float(d_raw.sum() / value_by_raw.sum()), rel=1e-6, abs=1e-8)
+
+    best, mean, _, _ = _collapsed_bound(data, kernel, cfg.jitter, _kernel_values(h))
+    assert best > bound
+    with torch.no_grad():
+        model.mean_module.weights.copy_(mean[1:, None])
+        model.mean_module.bias.fill_(float(mean[0]))
+    profiled = model.autograd_bound(x, y, u)
+    assert float(profiled.detach()) == pytest.approx(best, rel=1e-9)
+    slopes = torch.autograd.grad(profiled, [model.mean_module.weights, model.mean_module.bias])
+    assert max(float(s.abs().max()) for s in slopes) < 1e-6 * len(y)
