@@ -48,6 +48,7 @@ def test_memory_fills_the_blind_disc_around_the_robot(make_scan) -> None:
         map_scan(make_scan(flat, x, 0.0, index=k), CFG, memory=memory)
     alone = map_scan(make_scan(flat, 0.0, 0.0, index=2), CFG)
     filled = map_scan(make_scan(flat, 0.0, 0.0, index=2), CFG, memory=memory)
+
     # the noise floor (sgp.min_noise_m2: the simulated LiDAR has no range noise) is in both maps'
     # variance; what the memory removes is the GP's own uncertainty about the ground in the disc
     def latent_sigma(local_map: LocalMap) -> np.ndarray:
