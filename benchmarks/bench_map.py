@@ -10,19 +10,23 @@ preprocessed points:
 
 RMSE is over the cells that hold a point. Run:  python benchmarks/bench_map.py [--frames N]
 (``--gradient``: the collapsed bound's closed-form gradient against autograd; ``--convergence``:
-each warm fit's bound against a converged fit's, on these frames and on an env B drive).
+each warm fit's bound against a converged fit's, on these frames and on an env B drive, with
+``--baseline REV``: REV's SGP fit beside this one on the same points, interleaved).
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
+import types
 
 import gpytorch
 import numpy as np
 import torch
 
-from gpnav.config import GpnavConfig, LidarConfig, merge
+from gpnav.config import GpnavConfig, LidarConfig, SGPConfig, merge
 from gpnav.evaluation.accuracy import elevation_rmse, observed_cells
 from gpnav.grid import GridGeometry
 from gpnav.ingest.preprocess import preprocess
@@ -166,15 +170,13 @@ def env_b_drive(frames: int) -> tuple[GpnavConfig, list[Scan]]:
     return cfg, scans
 
 
-def convergence(bowl_scans: list[Scan], drive_frames: int) -> None:
-    """Each warm fit's bound against a fit of the same points run to convergence from a cold
-    start (500 iterations, tolerances 1e-10 / 1e-14), on the bowl frames (the default 100
-    inducing points) and on an env B drive (300)."""
+def fit_sets(bowl_scans: list[Scan], drive_frames: int) -> list[tuple[str, SGPConfig, list]]:
+    """The point sets ``map_scan`` fits (standing start included) on the bowl frames (the
+    default 100 inducing points) and on an env B drive with the scan memory (300)."""
     from gpnav.mapping.memory import PointMemory
 
-    print("\nwarm fits against converged ones (bound per point, nats)")
-    print(f"{'frames':<22}{'max gap %':>10}{'median gap %':>13}{'evaluations':>12}{'fit ms':>8}")
     drive_cfg, drive_scans = env_b_drive(drive_frames)
+    sets = []
     for name, cfg, scans in (
         ("bowl, 100 inducing", GpnavConfig(), bowl_scans),
         ("env B, 300 inducing", drive_cfg, drive_scans),
@@ -182,26 +184,57 @@ def convergence(bowl_scans: list[Scan], drive_frames: int) -> None:
         model, memory = RecordingMap(cfg.sgp), PointMemory(cfg.preprocess.memory_scans)
         for scan in scans:
             map_scan(scan, cfg, model, memory)
+        sets.append((name, cfg.sgp, model.fitted))
+    return sets
+
+
+def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -> None:
+    """Each warm fit's bound against a fit of the same points run to convergence from a cold
+    start (500 iterations, tolerances 1e-10 / 1e-14), and the warm fits' times; with
+    ``baseline`` (a git revision) its ``gpnav/mapping/sgp.py`` fits the same points in the same
+    process, frame by frame in alternating order (3 passes), so both see the same machine."""
+    models = {"this code": SGPElevationMap}
+    if baseline:
+        source = subprocess.run(
+            ["git", "show", f"{baseline}:gpnav/mapping/sgp.py"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        module = types.ModuleType("baseline_sgp")
+        sys.modules[module.__name__] = module  # dataclasses look their module up
+        exec(compile(source, f"{baseline}:gpnav/mapping/sgp.py", "exec"), module.__dict__)
+        models[baseline] = module.SGPElevationMap
+    print("\nwarm fits against converged ones (bound per point, nats), one torch thread")
+    print(f"{'frames':<22}{'code':<12}{'max gap %':>10}{'median gap %':>13}{'evals':>7}{'ms':>8}")
+    for name, sgp, fitted in sets:
         tight = {"iterations": 500, "warm_iterations": 500}
-        tight |= {"tolerance_grad": 1e-10, "tolerance_change": 1e-14}
-        converged_cfg = merge(cfg.sgp, tight)
-        warm = SGPElevationMap(cfg.sgp)
-        gaps, evaluations, times = [], [], []
-        for i, points in enumerate(model.fitted):
-            t0 = time.perf_counter()
-            warm.fit(points)
-            elapsed = time.perf_counter() - t0
+        converged_cfg = merge(sgp, tight | {"tolerance_grad": 1e-10, "tolerance_change": 1e-14})
+        best = []
+        for points in fitted:
             reference = SGPElevationMap(converged_cfg)
             reference.fit(points)
-            best = reference.bound()
-            gaps.append(max(best - warm.bound(), 0.0) / abs(best) * 100)
-            if i > 0:
-                evaluations.append(warm.fit_info["evaluations"])
-                times.append(elapsed)
-        print(
-            f"{name:<22}{max(gaps):>10.2f}{np.median(gaps):>13.3f}"
-            f"{np.median(evaluations):>12.1f}{np.median(times) * 1e3:>8.1f}"
-        )
+            best.append(reference.bound())
+        gaps = {k: [0.0] * len(fitted) for k in models}
+        evaluations = {k: [] for k in models}
+        times = {k: [] for k in models}
+        for rep in range(3):
+            warm = {k: make(sgp) for k, make in models.items()}
+            for i, points in enumerate(fitted):
+                order = list(models) if (i + rep) % 2 == 0 else list(models)[::-1]
+                for k in order:
+                    t0 = time.perf_counter()
+                    warm[k].fit(points)
+                    elapsed = time.perf_counter() - t0
+                    gaps[k][i] = max(best[i] - warm[k].bound(), 0.0) / abs(best[i]) * 100
+                    if i > 0:
+                        evaluations[k].append(warm[k].fit_info["evaluations"])
+                        times[k].append(elapsed)
+        for k in models:
+            print(
+                f"{name:<22}{k:<12}{max(gaps[k]):>10.2f}{np.median(gaps[k]):>13.3f}"
+                f"{np.median(evaluations[k]):>7.1f}{np.median(times[k]) * 1e3:>8.1f}"
+            )
 
 
 def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
@@ -246,6 +279,9 @@ def main() -> None:
     )
     parser.add_argument(
         "--convergence", action="store_true", help="also: warm fits against converged ones"
+    )
+    parser.add_argument(
+        "--baseline", default=None, help="git revision whose SGP fit --convergence runs beside"
     )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -303,7 +339,7 @@ def main() -> None:
         gradient_timing(scans[1:], cfg)
 
     if args.convergence:
-        convergence(scans, 16)
+        convergence(fit_sets(scans, 16), args.baseline)
 
     if args.sweep:
         print("\nsweep (warm frames): inducing, voxel -> median total ms, RMSE m")

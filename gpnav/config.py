@@ -97,6 +97,12 @@ class SGPConfig:
     # spread / count, at least point_sigma_m per point); 0 cells use the GP alone.
     fuse_cells: bool = True
     point_sigma_m: float = 0.02
+    # Unobserved cells: the ground beyond the last cell seen may go on at the slope seen there,
+    # in any direction, so its height's variance gains (factor * |slope| * d)^2, d the distance
+    # to the nearest observed cell; 0 leaves the GP's variance alone (measured in
+    # benchmarks/RESULTS.md: 2-sigma coverage of unobserved cells 0.47-0.57 -> 0.90-0.99 on
+    # ridged and DEM-like scans).
+    extrapolation_slope_factor: float = 1.0
     # Standing start: the wheels stand on the ground, so the wheel-contact plane under the
     # footprint (robot.sensor_height_m below the sensor, along the robot's up axis) enters the
     # fit as points of this height sigma (rough ground under the tyres); the LiDAR's blind disc
@@ -358,6 +364,7 @@ LIMITS: dict[str, Limit] = {
     "sgp.seed": _nonneg(MAX_SEED),
     "sgp.torch_threads": _nonneg(256),
     "sgp.point_sigma_m": _pos(100.0),
+    "sgp.extrapolation_slope_factor": _nonneg(100.0),
     "sgp.contact_sigma_m": _pos(100.0),
     "sgp.contact_spacing_m": Limit(0.01, 10.0),
     "robot.length_m": _pos(100.0),

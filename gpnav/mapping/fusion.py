@@ -13,8 +13,10 @@ its own spread) and never below ``point_sigma_m^2``. The two are combined by the
     var = 1 / (1 / (v + sigma_n^2) + n / s_c^2)
     mean = var (mu / (v + sigma_n^2) + n zbar / s_c^2)
 
-Where there are many points this is the binned mean, where there are none the GP; the variance
-is the predictive variance of the cell's height in both.
+Where there are many points this is the binned mean, where there are none the GP, whose
+variance there gains what extrapolating from the nearest ground seen may add
+(``extrapolation_variance``); the variance is the predictive variance of the cell's height in
+both.
 """
 
 from __future__ import annotations
@@ -99,3 +101,33 @@ def contact_points(
     )
     body = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, -sensor_height_m)], axis=1)
     return body @ levelling_rotation(roll_rad, pitch_rad).T
+
+
+def extrapolation_variance(
+    gradient: np.ndarray,
+    observed: np.ndarray,
+    seen: np.ndarray,
+    geometry: GridGeometry,
+    factor: float,
+) -> np.ndarray:
+    """H x W, m^2: what an unobserved cell's height variance lacks where the GP draws it from
+    ground known elsewhere. The ground beyond the last cell known may go on at the slope there,
+    in any direction; over the distance d to the nearest ``observed`` cell (points or the
+    wheel-contact plane) it may rise or fall by |slope| d, so the variance gains
+    (``factor`` |slope| d)^2, with the steeper of the slopes at that cell and at the nearest
+    cell the scan itself ``seen`` (the ground between the wheels and the first ring may bend as
+    steeply as the ring shows). A stationary kernel cannot know this: its output scale is
+    learned from the ground the scan saw, and what a scan misses is mostly what lies lower
+    (behind crests, in dips), so on rugged ground its 2-sigma band held the truth on half the
+    unobserved cells. 0 on observed cells; ``gradient`` is H x W x 2 (dz/dx, dz/dy)."""
+    from scipy import ndimage
+
+    slope = np.hypot(gradient[..., 0], gradient[..., 1])
+    distance, (rows, cols) = ndimage.distance_transform_edt(~observed, return_indices=True)
+    rim_slope = slope[rows, cols]
+    if seen.any() and (seen != observed).any():
+        rows, cols = ndimage.distance_transform_edt(
+            ~seen, return_distances=False, return_indices=True
+        )
+        rim_slope = np.maximum(rim_slope, slope[rows, cols])
+    return (factor * rim_slope * distance * geometry.resolution_m) ** 2

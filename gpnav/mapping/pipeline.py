@@ -26,7 +26,12 @@ from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import ConfigError, FitError, GpnavError, InputError
 from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
-from gpnav.mapping.fusion import cell_statistics, contact_points, fuse_cells
+from gpnav.mapping.fusion import (
+    cell_statistics,
+    contact_points,
+    extrapolation_variance,
+    fuse_cells,
+)
 from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.memory import PointMemory
 from gpnav.mapping.sgp import SGPElevationMap
@@ -114,6 +119,7 @@ def map_points(
     if contact is not None:
         evidence.append((contact, sgp.contact_sigma_m))
     observed = np.zeros(geometry.shape, dtype=bool)
+    seen = observed
     for cloud, sigma_m in evidence:  # the scan's points, then the wheel-contact plane
         if sgp.fuse_cells:
             elevation, variance, count = fuse_cells(
@@ -121,7 +127,13 @@ def map_points(
             )
         else:
             count = cell_statistics(cloud, geometry)[0]
-        observed |= count > 0
+        observed = observed | (count > 0)
+        if cloud is points:
+            seen = observed
+    if sgp.extrapolation_slope_factor > 0 and observed.any():
+        variance = variance + extrapolation_variance(
+            gradient, observed, seen, geometry, sgp.extrapolation_slope_factor
+        )
     slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
     drop = np.zeros(shape, dtype=bool)

@@ -97,21 +97,27 @@ def test_a_30cm_step_edge_is_flagged_at_the_right_cells(make_scan) -> None:
     assert np.median(tau[near]) > np.median(tau[far]) + 0.2
 
 
-def test_cells_far_from_every_point_are_masked() -> None:
+@pytest.mark.parametrize("factor", [0.0, 1.0])
+def test_cells_far_from_every_point_are_masked(factor: float) -> None:
     # bumpy ground seen only in the half-plane x < 0
+    cfg = merge(CFG, {"sgp": {"extrapolation_slope_factor": factor}})
     rng = np.random.default_rng(0)
     xy = rng.uniform([-5.0, -5.0], [0.0, 5.0], size=(1500, 2))
     z = 0.2 * np.sin(1.5 * xy[:, 0]) * np.cos(1.2 * xy[:, 1]) + rng.normal(0, 0.01, len(xy))
-    local_map = map_points(np.column_stack([xy, z]), CFG)
+    local_map = map_points(np.column_stack([xy, z]), cfg)
     xs, _ = local_map.geometry.cell_centres()
     sigma, tau = local_map.sigma, local_map["traversability"]
     far = xs > 4.0  # back at the learned prior, whatever sigma_crit says of it
     h = local_map.hyperparameters
     prior = np.sqrt(h["outputscale_m2"] + h["noise_m2"])
-    np.testing.assert_allclose(sigma[far], prior, rtol=0.02)
-    assert np.all(tau[far][sigma[far] > CFG.robot.sigma_crit_m] == 1.0)
+    if factor == 0.0:
+        np.testing.assert_allclose(sigma[far], prior, rtol=0.02)
+    else:  # the ground may go on at the slopes seen at x = 0: more uncertain the farther out
+        assert np.all(sigma[far] >= 0.98 * prior)
+        assert np.median(sigma[xs > 4.5]) > np.median(sigma[(xs > 2.0) & (xs < 2.5)])
+    assert np.all(tau[far][sigma[far] > cfg.robot.sigma_crit_m] == 1.0)
     seen = xs < -0.5
-    assert np.all(sigma[seen] < CFG.robot.sigma_crit_m)
+    assert np.all(sigma[seen] < cfg.robot.sigma_crit_m)
 
 
 def test_pose_and_true_elevation_agree_with_the_frame(make_scan) -> None:

@@ -61,12 +61,17 @@ def test_unobserved_cells_beat_the_nearest_fill(kind: str) -> None:
     assert _mean(rows, "gp_unobserved_m") < _mean(rows, "nearest_unobserved_m")
 
 
+@pytest.mark.parametrize("kind", ["ridged", "dem"])
+def test_unobserved_cells_are_covered(kind: str) -> None:
+    # the GP's variance alone: 0.65 / 0.52 here (sgp.extrapolation_slope_factor 0)
+    assert _mean(_accuracy(kind), "coverage_unobserved") >= 0.9
+
+
 @pytest.mark.xfail(strict=True, reason="issue 10 target not met: see benchmarks/RESULTS.md")
 @pytest.mark.parametrize("kind", ["ridged", "dem"])
-def test_unobserved_cells_within_0_7_of_the_nearest_fill_and_covered(kind: str) -> None:
+def test_unobserved_cells_within_0_7_of_the_nearest_fill(kind: str) -> None:
     rows = _accuracy(kind)
     assert _mean(rows, "gp_unobserved_m") <= 0.7 * _mean(rows, "nearest_unobserved_m")
-    assert _mean(rows, "coverage_unobserved") >= 0.9
 
 
 @pytest.mark.parametrize("make", [ridged_terrain, dem_like_terrain])
