@@ -102,90 +102,69 @@ def recipe_map(points: np.ndarray, geometry: GridGeometry) -> tuple[np.ndarray, 
 
 def accuracy(frames: int) -> None:
     """GP vs binned mean vs nearest fill, 2-sigma coverage and stage times, beside the recipe,
-    on scan sets of ridged and DEM-like terrains (several seeds, sensor 0.8 m, tilted poses)."""
-    from gpnav.evaluation.map_accuracy import frame_accuracy, scan_set
-    from gpnav.simulation.rugged import dem_like_terrain, ridged_terrain
+    on scan sets of ridged and DEM-like terrains (several seeds, sensor 0.8 m, tilted poses), and
+    on rough drivable ground (sensor 0.6 m, tilts up to 0.05 rad) what the unobserved cells'
+    variance costs: the share of them within 4.5 m that sigma_crit masks."""
+    from gpnav.evaluation.map_accuracy import binned_mean, frame_accuracy, scan_set
+    from gpnav.simulation.rugged import dem_like_terrain, ridged_terrain, rough_drivable_terrain
 
-    cfg = merge(GpnavConfig(), {"robot": {"sensor_height_m": 0.8}})
-    geometry = grid_geometry(cfg)
     print(
         "\nterrain      RMSE observed: GP / binned / recipe   unobserved <=4.5 m: GP / nearest"
-        " / recipe   2-sigma coverage obs / unobs (recipe)   ms: GP total / recipe"
+        " / recipe   2-sigma coverage obs / unobs (recipe)   masked unobs   ms: GP / recipe"
     )
-    for make in (ridged_terrain, dem_like_terrain):
-        for seed in (0, 1):
-            terrain = make(seed)
-            model = SGPElevationMap(cfg.sgp)
-            rows, totals, recipe_rows, recipe_ms = [], [], [], []
-            for scan in scan_set(terrain, frames, seed, 0.8):
-                local_map = map_scan(scan, cfg, model)
-                points = preprocess(scan, cfg.preprocess, cfg.grid)
-                rows.append(frame_accuracy(local_map, points, terrain))
-                totals.append(local_map.timings_s["total"])
-                t0 = time.perf_counter()
-                mean, variance = recipe_map(points, geometry)
-                recipe_ms.append(time.perf_counter() - t0)
-                lm = LocalMap(geometry, {"elevation": mean, "variance": variance}, pose=scan.pose)
-                recipe_rows.append(frame_accuracy(lm, points, terrain))
-            m = {k: np.nanmean([getattr(r, k) for r in rows]) for k in vars(rows[0])}
-            r = {k: np.nanmean([getattr(x, k) for x in recipe_rows]) for k in vars(rows[0])}
-            print(
-                f"{terrain.name:<12} {m['gp_observed_m']:.3f} / {m['binned_observed_m']:.3f} / "
-                f"{r['gp_observed_m']:.3f}        {m['gp_unobserved_m']:.3f} / "
-                f"{m['nearest_unobserved_m']:.3f} / {r['gp_unobserved_m']:.3f}"
-                f"   {m['coverage_observed']:.2f} / {m['coverage_unobserved']:.2f} "
-                f"({r['coverage_observed']:.2f} / {r['coverage_unobserved']:.2f})"
-                f"   {np.median(totals[1:]) * 1e3:.0f} / {np.median(recipe_ms[1:]) * 1e3:.0f}"
-            )
-
-
-class RecordingMap(SGPElevationMap):
-    """An SGP map that keeps every point set it was fitted to (standing start included)."""
-
-    def __init__(self, config) -> None:
-        super().__init__(config)
-        self.fitted: list[np.ndarray] = []
-
-    def fit(self, points: np.ndarray):
-        self.fitted.append(np.array(points))
-        return super().fit(points)
-
-
-def env_b_drive(frames: int) -> tuple[GpnavConfig, list[Scan]]:
-    """Scans every 1.4 m (env B's replanning distance) along T3's straight line, with env B's
-    preset (300 inducing points), as a trial's plans see them."""
-    from gpnav.simulation.environments import ENV_PRESETS, TASKS, environment
-
-    cfg = merge(GpnavConfig(), ENV_PRESETS["B"])
-    env_b, task = environment("B"), TASKS["T3"]
-    terrain = Terrain(env_b.heights, env_b.geometry, env_b.name)  # the raster a trial scans
-    start, goal = np.array(task.start_xy), np.array(task.goal_xy)
-    heading = (goal - start) / np.linalg.norm(goal - start)
-    yaw = float(np.arctan2(heading[1], heading[0]))
-    lidar = Lidar(cfg.lidar)
-    scans = []
-    for i in range(frames):
-        x, y = start + heading * 1.4 * i
-        scans.append(lidar.scan_at(terrain, x, y, 0.6, 0.0, 0.0, yaw, index=i, stamp_ns=i))
-    return cfg, scans
+    sets = [
+        (make, seed, 0.8, 0.12) for make in (ridged_terrain, dem_like_terrain) for seed in (0, 1)
+    ]
+    sets += [(rough_drivable_terrain, seed, 0.6, 0.05) for seed in (0, 1, 2, 3)]
+    for make, seed, height_m, tilt_rad in sets:
+        cfg = merge(GpnavConfig(), {"robot": {"sensor_height_m": height_m}})
+        geometry = grid_geometry(cfg)
+        xs, ys = geometry.cell_centres()
+        near = np.hypot(xs, ys) <= 4.5
+        terrain = make(seed)
+        model = SGPElevationMap(cfg.sgp)
+        rows, totals, recipe_rows, recipe_ms, masked = [], [], [], [], []
+        for scan in scan_set(terrain, frames, seed, height_m, tilt_rad=tilt_rad):
+            local_map = map_scan(scan, cfg, model)
+            points = preprocess(scan, cfg.preprocess, cfg.grid)
+            rows.append(frame_accuracy(local_map, points, terrain))
+            totals.append(local_map.timings_s["total"])
+            unobserved = near & ~binned_mean(points, geometry)[1]
+            masked.append(np.mean(local_map.sigma[unobserved] > cfg.robot.sigma_crit_m))
+            t0 = time.perf_counter()
+            mean, variance = recipe_map(points, geometry)
+            recipe_ms.append(time.perf_counter() - t0)
+            lm = LocalMap(geometry, {"elevation": mean, "variance": variance}, pose=scan.pose)
+            recipe_rows.append(frame_accuracy(lm, points, terrain))
+        m = {k: np.nanmean([getattr(r, k) for r in rows]) for k in vars(rows[0])}
+        r = {k: np.nanmean([getattr(x, k) for x in recipe_rows]) for k in vars(rows[0])}
+        print(
+            f"{terrain.name:<12} {m['gp_observed_m']:.3f} / {m['binned_observed_m']:.3f} / "
+            f"{r['gp_observed_m']:.3f}        {m['gp_unobserved_m']:.3f} / "
+            f"{m['nearest_unobserved_m']:.3f} / {r['gp_unobserved_m']:.3f}"
+            f"   {m['coverage_observed']:.2f} / {m['coverage_unobserved']:.2f} "
+            f"({r['coverage_observed']:.2f} / {r['coverage_unobserved']:.2f})"
+            f"   {np.mean(masked):.2f}"
+            f"   {np.median(totals[1:]) * 1e3:.0f} / {np.median(recipe_ms[1:]) * 1e3:.0f}"
+        )
 
 
 def fit_sets(bowl_scans: list[Scan], drive_frames: int) -> list[tuple[str, SGPConfig, list]]:
-    """The point sets ``map_scan`` fits (standing start included) on the bowl frames (the
-    default 100 inducing points) and on an env B drive with the scan memory (300)."""
-    from gpnav.mapping.memory import PointMemory
+    """The point sets ``map_scan`` fits (standing start included, with the scan memory) on the
+    bowl frames (the default 100 inducing points) and on a drive along T3's line with env B's
+    preset (300)."""
+    from gpnav.evaluation.map_accuracy import drive_scans, fitted_point_sets
+    from gpnav.simulation.environments import ENV_PRESETS
 
-    drive_cfg, drive_scans = env_b_drive(drive_frames)
-    sets = []
-    for name, cfg, scans in (
-        ("bowl, 100 inducing", GpnavConfig(), bowl_scans),
-        ("env B, 300 inducing", drive_cfg, drive_scans),
-    ):
-        model, memory = RecordingMap(cfg.sgp), PointMemory(cfg.preprocess.memory_scans)
-        for scan in scans:
-            map_scan(scan, cfg, model, memory)
-        sets.append((name, cfg.sgp, model.fitted))
-    return sets
+    drive_cfg = merge(GpnavConfig(), ENV_PRESETS["B"])
+    return [
+        ("bowl, 100 inducing", GpnavConfig().sgp, fitted_point_sets(bowl_scans, GpnavConfig())),
+        (
+            "env B, 300 inducing",
+            drive_cfg.sgp,
+            fitted_point_sets(drive_scans("T3", drive_frames), drive_cfg),
+        ),
+    ]
 
 
 def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -> None:

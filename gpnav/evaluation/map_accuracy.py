@@ -16,12 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gpnav.config import LidarConfig
+from gpnav.config import GpnavConfig, LidarConfig
 from gpnav.evaluation.accuracy import true_elevation
 from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.fusion import cell_statistics
 from gpnav.mapping.local_map import LocalMap
+from gpnav.mapping.sgp import Hyperparameters
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 from gpnav.traversability.features import nearest_fill
@@ -101,3 +102,42 @@ def frame_accuracy(
         coverage_observed=float(inside[obs].mean()) if obs.any() else float("nan"),
         coverage_unobserved=float(inside[unobs].mean()) if unobs.any() else float("nan"),
     )
+
+
+def drive_scans(task_name: str, count: int, spacing_m: float = 1.4) -> list[Scan]:
+    """``count`` scans every ``spacing_m`` (env B's replanning distance by default) along a
+    paper task's straight start-goal line, level, the sensor 0.6 m above the ground, on the
+    raster a trial's LiDAR scans."""
+    from gpnav.simulation.environments import environment, task
+
+    chosen = task(task_name)
+    analytic = environment(chosen.env)
+    terrain = Terrain(analytic.heights, analytic.geometry, analytic.name)
+    start, goal = np.array(chosen.start_xy), np.array(chosen.goal_xy)
+    heading = (goal - start) / np.linalg.norm(goal - start)
+    yaw = float(np.arctan2(heading[1], heading[0]))
+    sensor = Lidar(LidarConfig())
+    return [
+        sensor.scan_at(terrain, *(start + heading * spacing_m * i), 0.6, 0.0, 0.0, yaw, index=i)
+        for i in range(count)
+    ]
+
+
+def fitted_point_sets(scans: list[Scan], cfg: GpnavConfig) -> list[np.ndarray]:
+    """The point sets ``map_scan`` fits over a sequence, with the scan memory and the standing
+    start, as a trial's plans see them: what a warm fit's convergence is judged on."""
+    from gpnav.mapping.memory import PointMemory
+    from gpnav.mapping.pipeline import map_scan
+    from gpnav.mapping.sgp import SGPElevationMap
+
+    fitted: list[np.ndarray] = []
+
+    class Recording(SGPElevationMap):
+        def fit(self, points: np.ndarray) -> Hyperparameters:
+            fitted.append(np.array(points))
+            return super().fit(points)
+
+    model, memory = Recording(cfg.sgp), PointMemory(cfg.preprocess.memory_scans)
+    for scan in scans:
+        map_scan(scan, cfg, model, memory)
+    return fitted

@@ -17,7 +17,13 @@ import pytest
 
 from gpnav.config import GpnavConfig, merge
 from gpnav.evaluation.accuracy import true_elevation
-from gpnav.evaluation.map_accuracy import FrameAccuracy, frame_accuracy, scan_set
+from gpnav.evaluation.map_accuracy import (
+    FrameAccuracy,
+    drive_scans,
+    fitted_point_sets,
+    frame_accuracy,
+    scan_set,
+)
 from gpnav.ingest.preprocess import preprocess
 from gpnav.mapping.pipeline import grid_geometry, map_scan, scan_sight_lines
 from gpnav.mapping.sgp import SGPElevationMap
@@ -90,43 +96,18 @@ def test_warm_fits_reach_the_bound_of_a_converged_fit(make) -> None:
         assert model.bound() >= best - 0.05 * abs(best)
 
 
-class _RecordingMap(SGPElevationMap):
-    """An SGP map that keeps every point set it was fitted to (standing start included)."""
-
-    def __init__(self, config) -> None:
-        super().__init__(config)
-        self.fitted: list[np.ndarray] = []
-
-    def fit(self, points: np.ndarray):
-        self.fitted.append(np.array(points))
-        return super().fit(points)
-
-
 def test_warm_fits_along_a_drive_over_env_b_reach_the_bound_of_a_converged_fit() -> None:
     """Env B at its preset (300 inducing points), a scan every 1.4 m along T3's line with the
     scan memory, as a trial's plans see them: within 1 % (the issue asks 5 %; L-BFGS from a
     fresh optimiser each frame, before the curvature was kept, was 3 % off at the 4th scan and
     9 % at the 10th)."""
-    from gpnav.mapping.memory import PointMemory
-    from gpnav.simulation.environments import ENV_PRESETS, TASKS, environment
-    from gpnav.simulation.lidar import Lidar
-    from gpnav.simulation.terrain import Terrain
+    from gpnav.simulation.environments import ENV_PRESETS
 
     cfg = merge(GpnavConfig(), ENV_PRESETS["B"])
-    env_b, task = environment("B"), TASKS["T3"]
-    terrain = Terrain(env_b.heights, env_b.geometry, env_b.name)  # the raster a trial scans
-    start, goal = np.array(task.start_xy), np.array(task.goal_xy)
-    heading = (goal - start) / np.linalg.norm(goal - start)
-    yaw = float(np.arctan2(heading[1], heading[0]))
-    lidar, model = Lidar(cfg.lidar), _RecordingMap(cfg.sgp)
-    memory = PointMemory(cfg.preprocess.memory_scans)
-    for i in range(5):
-        x, y = start + heading * 1.4 * i
-        map_scan(lidar.scan_at(terrain, x, y, 0.6, 0.0, 0.0, yaw, index=i), cfg, model, memory)
     tight = {"iterations": 500, "warm_iterations": 500, "tolerance_grad": 1e-10}
     converged_cfg = merge(cfg.sgp, tight | {"tolerance_change": 1e-14})
     warm = SGPElevationMap(cfg.sgp)
-    for points in model.fitted:
+    for points in fitted_point_sets(drive_scans("T3", 5), cfg):
         warm.fit(points)
         converged = SGPElevationMap(converged_cfg)
         converged.fit(points)
