@@ -26,7 +26,7 @@ import gpytorch
 import numpy as np
 import torch
 
-from gpnav.config import GpnavConfig, LidarConfig, SGPConfig, merge
+from gpnav.config import GpnavConfig, LidarConfig, SGPConfig, load_config, merge
 from gpnav.evaluation.accuracy import elevation_rmse, observed_cells
 from gpnav.grid import GridGeometry
 from gpnav.ingest.preprocess import preprocess
@@ -100,11 +100,12 @@ def recipe_map(points: np.ndarray, geometry: GridGeometry) -> tuple[np.ndarray, 
     )
 
 
-def accuracy(frames: int) -> None:
+def accuracy(frames: int, base: GpnavConfig) -> None:
     """GP vs binned mean vs nearest fill, 2-sigma coverage and stage times, beside the recipe,
     on scan sets of ridged and DEM-like terrains (several seeds, sensor 0.8 m, tilted poses), and
     on rough drivable ground (sensor 0.6 m, tilts up to 0.05 rad) what the unobserved cells'
-    variance costs: the share of them within 4.5 m that sigma_crit masks."""
+    variance costs: the share of them within 4.5 m that sigma_crit masks. ``base``: the
+    configuration (``--config``) the sensor height goes on top of."""
     from gpnav.evaluation.map_accuracy import binned_mean, frame_accuracy, scan_set
     from gpnav.simulation.rugged import dem_like_terrain, ridged_terrain, rough_drivable_terrain
 
@@ -117,7 +118,7 @@ def accuracy(frames: int) -> None:
     ]
     sets += [(rough_drivable_terrain, seed, 0.6, 0.05) for seed in (0, 1, 2, 3)]
     for make, seed, height_m, tilt_rad in sets:
-        cfg = merge(GpnavConfig(), {"robot": {"sensor_height_m": height_m}})
+        cfg = merge(base, {"robot": {"sensor_height_m": height_m}})
         geometry = grid_geometry(cfg)
         xs, ys = geometry.cell_centres()
         near = np.hypot(xs, ys) <= 4.5
@@ -259,6 +260,7 @@ def main() -> None:
     parser.add_argument(
         "--convergence", action="store_true", help="also: warm fits against converged ones"
     )
+    parser.add_argument("--config", default="", help="YAML or TOML configuration for --accuracy")
     parser.add_argument(
         "--baseline", default=None, help="git revision whose SGP fit --convergence runs beside"
     )
@@ -312,7 +314,7 @@ def main() -> None:
     print(f"recipe {np.mean(recipe_rmse):.4f} m")
 
     if args.accuracy:
-        accuracy(args.frames)
+        accuracy(args.frames, load_config(args.config) if args.config else GpnavConfig())
 
     if args.gradient:
         gradient_timing(scans[1:], cfg)
