@@ -190,11 +190,12 @@ def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -
     for name, sgp, fitted in sets:
         tight = {"iterations": 500, "warm_iterations": 500}
         converged_cfg = merge(sgp, tight | {"tolerance_grad": 1e-10, "tolerance_change": 1e-14})
-        best = []
+        best, converged = [], []
         for points in fitted:
             reference = SGPElevationMap(converged_cfg)
-            reference.fit(points)
+            converged.append(reference.fit(points))
             best.append(reference.bound())
+        learned = {k: [None] * len(fitted) for k in models}
         gaps = {k: [0.0] * len(fitted) for k in models}
         evaluations = {k: [] for k in models}
         times = {k: [] for k in models}
@@ -207,6 +208,7 @@ def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -
                     warm[k].fit(points)
                     elapsed = time.perf_counter() - t0
                     gaps[k][i] = max(best[i] - warm[k].bound(), 0.0) / abs(best[i]) * 100
+                    learned[k][i] = warm[k].hyperparameters
                     if i > 0:
                         evaluations[k].append(warm[k].fit_info["evaluations"])
                         times[k].append(elapsed)
@@ -215,6 +217,19 @@ def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -
                 f"{name:<22}{k:<12}{max(gaps[k]):>10.2f}{np.median(gaps[k]):>13.3f}"
                 f"{np.median(evaluations[k]):>7.1f}{np.median(times[k]) * 1e3:>8.1f}"
             )
+        print(
+            "  learned / converged (length-scale m, output scale m^2, noise m^2), frames 2, 6, 10:"
+        )
+        for i in (1, 5, 9):
+            if i < len(fitted):
+                c = converged[i]
+                row = [f"{c.lengthscale_m:.3f}, {c.outputscale_m2:.4f}, {c.noise_m2:.2e}"]
+                for k in models:
+                    h = learned[k][i]
+                    row.append(
+                        f"{k}: {h.lengthscale_m:.3f}, {h.outputscale_m2:.4f}, {h.noise_m2:.2e}"
+                    )
+                print(f"    frame {i + 1}: converged {row[0]} | " + " | ".join(row[1:]))
 
 
 def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
