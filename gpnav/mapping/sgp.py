@@ -341,6 +341,19 @@ def _quasi_newton_step(
     return step
 
 
+def _square_matrix(values: object) -> np.ndarray | None:
+    """A frame file's ``inverse_hessian`` (a flat list) as a square matrix; None where it is
+    missing or not a finite square (a fit without it starts from a scaled identity)."""
+    try:
+        flat = np.asarray(values, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        return None
+    size = math.isqrt(flat.size)
+    if values is None or size == 0 or size * size != flat.size or not np.all(np.isfinite(flat)):
+        return None
+    return flat.reshape(size, size)
+
+
 def _kernel_values(h: Hyperparameters) -> tuple[float, float, float, float | None]:
     """(length-scale, output scale, noise, RQ alpha or None) of ``h``, as ``_collapsed_bound``
     takes them."""
@@ -516,10 +529,7 @@ class SGPElevationMap:
         """
         self._inverse_hessian = None
         if isinstance(hyperparameters, dict):
-            curvature = hyperparameters.get("inverse_hessian")
-            if curvature is not None:
-                size = math.isqrt(len(curvature))
-                self._inverse_hessian = np.asarray(curvature, dtype=np.float64).reshape(size, size)
+            self._inverse_hessian = _square_matrix(hyperparameters.get("inverse_hessian"))
             names = {f.name for f in fields(Hyperparameters)}
             hyperparameters = Hyperparameters(
                 **{k: v for k, v in hyperparameters.items() if k in names}

@@ -212,3 +212,20 @@ def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
     assert float(profiled.detach()) == pytest.approx(best, rel=1e-9)
     slopes = torch.autograd.grad(profiled, [model.mean_module.weights, model.mean_module.bias])
     assert max(float(s.abs().max()) for s in slopes) < 1e-6 * len(y)
+
+
+def test_a_warm_start_from_frame_file_values_fits_as_the_uninterrupted_model() -> None:
+    points = _bumpy_points()
+    later = points + np.array([0.05, -0.03, 0.02])
+    model = SGPElevationMap(_config("se"))
+    model.fit(points)
+    recorded = {**model.hyperparameters.to_dict(), **model.fit_info}  # as a frame file holds them
+    assert len(recorded["inverse_hessian"]) == 9
+    resumed = SGPElevationMap(_config("se"))
+    resumed.warm_start(recorded)
+    assert resumed.fit(later) == model.fit(later)
+    for curvature in ([1.0, 2.0], [float("nan")] * 9, "not numbers"):  # a damaged file
+        damaged = SGPElevationMap(_config("se"))
+        damaged.warm_start({**recorded, "inverse_hessian": curvature})
+        h = damaged.fit(later)
+        assert np.isfinite(h.lengthscale_m) and damaged.fit_info["warm"]
