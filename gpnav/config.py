@@ -69,7 +69,7 @@ class GridConfig:
 
 @dataclass
 class SGPConfig:
-    """Sparse GP elevation model (GPyTorch SGPR kernels and likelihood, collapsed bound, L-BFGS)."""
+    """Sparse GP elevation model (GPyTorch SGPR kernels and likelihood, collapsed bound, BFGS)."""
 
     kernel: Kernel = "se"  # se | matern32 | matern52 | rq
     mean: MeanFunction = "linear"  # linear (a learned plane: tilted ground, no rim) | constant
