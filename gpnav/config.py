@@ -99,9 +99,9 @@ class SGPConfig:
     point_sigma_m: float = 0.02
     # Unobserved cells: the ground beyond the last cell seen may go on at the slope seen there,
     # in any direction, so its height's variance gains (factor * |slope| * d)^2, d the distance
-    # to the nearest observed cell; 0 leaves the GP's variance alone (measured in
-    # benchmarks/RESULTS.md: 2-sigma coverage of unobserved cells 0.47-0.57 -> 0.90-0.99 on
-    # ridged and DEM-like scans).
+    # to the nearest observed cell (gpnav.mapping.fusion.extrapolation_variance); 0 leaves the
+    # GP's variance alone (measured in benchmarks/RESULTS.md: 2-sigma coverage of unobserved
+    # cells 0.47-0.57 -> 0.87-0.97 on ridged and DEM-like scans).
     extrapolation_slope_factor: float = 1.0
     # Standing start: the wheels stand on the ground, so the wheel-contact plane under the
     # footprint (robot.sensor_height_m below the sensor, along the robot's up axis) enters the

@@ -13,6 +13,7 @@ and its 2-sigma coverage is the share of cells whose true height lies in mu +- 2
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,10 +23,12 @@ from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan
 from gpnav.mapping.fusion import cell_statistics
 from gpnav.mapping.local_map import LocalMap
-from gpnav.mapping.sgp import Hyperparameters
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 from gpnav.traversability.features import nearest_fill
+
+if TYPE_CHECKING:  # torch and GPyTorch load only where a fit runs
+    from gpnav.mapping.sgp import Hyperparameters
 
 
 def scan_set(
