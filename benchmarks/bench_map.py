@@ -10,8 +10,9 @@ preprocessed points:
 
 RMSE is over the cells that hold a point. Run:  python benchmarks/bench_map.py [--frames N]
 (``--gradient``: the collapsed bound's closed-form gradient against autograd; ``--convergence``:
-each warm fit's bound against a converged fit's, on these frames and on an env B drive, with
-``--baseline REV``: REV's SGP fit beside this one on the same points, interleaved).
+each warm fit's bound against a converged fit's, on these frames and on an env B drive;
+``--baseline REV``: REV's map step beside this one on the same frames, alternating frame by
+frame in one process, and with ``--convergence`` REV's SGP fit beside this one).
 """
 
 from __future__ import annotations
@@ -261,6 +262,72 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
         print(f"  {inducing} inducing, {len(x)} points: {c:.2f} / {a:.2f}  ({a / c:.2f}x)")
 
 
+def baseline_package(rev: str) -> str:
+    """REV's ``gpnav`` package, importable beside this one as ``gpnav_<rev>`` (a copy from
+    ``git archive`` in a temporary folder, its own imports renamed); returns the name."""
+    import importlib
+    import re
+    import tarfile
+    import tempfile
+    from io import BytesIO
+    from pathlib import Path
+
+    name = "gpnav_" + re.sub(r"\W", "_", rev)
+    archive = subprocess.run(["git", "archive", rev, "gpnav"], capture_output=True, check=True)
+    root = Path(tempfile.mkdtemp(prefix="gpnav-baseline-"))
+    with tarfile.open(fileobj=BytesIO(archive.stdout)) as tar:
+        tar.extractall(root, filter="data")
+    (root / "gpnav").rename(root / name)
+    for path in (root / name).rglob("*.py"):
+        text = path.read_text()
+        path.write_text(re.sub(r"\b(from|import) gpnav\b", rf"\1 {name}", text))
+    sys.path.insert(0, str(root))
+    importlib.import_module(name)
+    return name
+
+
+def step_beside(scans: list[Scan], rev: str, passes: int = 4) -> None:
+    """The map step of REV's code and this code on the same frames, alternating frame by frame
+    in one process (``passes`` times over the frames, a fresh model each pass): stage medians
+    and the per-frame ratio of the totals, which the machine's swings do not move."""
+    import importlib
+
+    name = baseline_package(rev)
+    base_pipeline = importlib.import_module(f"{name}.mapping.pipeline")
+    base_cfg = importlib.import_module(f"{name}.config").GpnavConfig()
+    base_sgp = importlib.import_module(f"{name}.mapping.sgp")
+    base_scan = importlib.import_module(f"{name}.ingest.scan").Scan
+    codes = {
+        rev: (
+            base_pipeline.map_scan,
+            base_cfg,
+            base_sgp.SGPElevationMap,
+            [base_scan(**vars(s)) for s in scans],
+        ),
+        "this code": (map_scan, GpnavConfig(), SGPElevationMap, scans),
+    }
+    times = {k: {s: [] for s in STAGES} for k in codes}
+    evaluations = {k: [] for k in codes}
+    for rep in range(passes):
+        models = {k: code[2](code[1].sgp) for k, code in codes.items()}
+        for i in range(len(scans)):
+            for k in list(codes) if (i + rep) % 2 else list(codes)[::-1]:
+                run, cfg, _, frames = codes[k]
+                local_map = run(frames[i], cfg, models[k])
+                if i:  # the cold start is not a per-frame cost
+                    evaluations[k].append(models[k].fit_info["evaluations"])
+                    for stage in STAGES:
+                        times[k][stage].append(local_map.timings_s[stage])
+    print(f"\nmap step beside {rev}, {passes} passes alternating frame by frame (median ms)")
+    print(f"{'code':<12}" + "".join(f"{s:>16}" for s in STAGES) + f"{'p95 total':>11}{'evals':>7}")
+    for k in codes:
+        row = "".join(f"{np.median(times[k][s]) * 1e3:>16.1f}" for s in STAGES)
+        p95 = np.percentile(times[k]["total"], 95) * 1e3
+        print(f"{k:<12}{row}{p95:>11.1f}{np.mean(evaluations[k]):>7.2f}")
+    ratio = np.array(times[rev]["total"]) / np.array(times["this code"]["total"])
+    print(f"per-frame total, {rev} over this code: median {np.median(ratio):.2f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=8)
@@ -277,7 +344,9 @@ def main() -> None:
     )
     parser.add_argument("--config", default="", help="YAML or TOML configuration for --accuracy")
     parser.add_argument(
-        "--baseline", default=None, help="git revision whose SGP fit --convergence runs beside"
+        "--baseline",
+        default=None,
+        help="git revision whose map step (and SGP fit, with --convergence) runs beside this one",
     )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -333,6 +402,9 @@ def main() -> None:
 
     if args.gradient:
         gradient_timing(scans[1:], cfg)
+
+    if args.baseline:
+        step_beside(scans, args.baseline)
 
     if args.convergence:
         convergence(fit_sets(scans, 16), args.baseline)

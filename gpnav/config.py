@@ -74,14 +74,17 @@ class SGPConfig:
     kernel: Kernel = "se"  # se | matern32 | matern52 | rq
     mean: MeanFunction = "linear"  # linear (a learned plane: tilted ground, no rim) | constant
     inducing_points: int = 100  # chosen by measured accuracy and time (benchmarks/bench_map.py)
-    max_points: int = 800  # random subset used for the fit (seeded); 0 uses all
+    # random subset used for the fit (seeded); 0 uses all. 400 maps the rugged scan sets as
+    # accurately in 0.75x the fit time, but the pits benchmark timed out 3 of 3 on one crossing
+    max_points: int = 800
     # BFGS iterations on the collapsed bound (the mean profiled out): at most this many on a cold
     # start, and from the previous frame's values and curvature; the fit stops earlier at
-    # convergence: the gradient over the log values, or a step's predicted gain, per point (nats)
+    # convergence: the gradient over the log values, or the next step's predicted gain once the
+    # last step's gain matched its prediction, per point (nats; bench_map.py --convergence)
     iterations: int = 60
-    warm_iterations: int = 5
+    warm_iterations: int = 6
     tolerance_grad: float = 1e-3
-    tolerance_change: float = 1e-7
+    tolerance_change: float = 1e-4  # nats a point: 0.004 % of a bound of ~2.5 nats
     initial_lengthscale_m: float = 1.0
     min_noise_m2: float = 1e-6
     min_lengthscale_m: float = 0.1

@@ -22,6 +22,7 @@ import numpy as np
 
 from gpnav.errors import InputError, first_line
 from gpnav.ingest.attitude import first_bad_quaternion
+from gpnav.ingest.scan import finite_rows
 from gpnav.npzfile import load_npz
 
 NPZ_KEYS = ("points", "stamp_ns", "roll", "pitch", "yaw", "position", "frame_id")
@@ -45,7 +46,7 @@ def _finite(points: np.ndarray, path: Path) -> np.ndarray:
         points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise InputError(f"points must be (N, 3), got shape {points.shape}", path)
-    return points[np.isfinite(points).all(axis=1)]
+    return finite_rows(points)
 
 
 MAX_STAMP_NS = 2**63 - 1

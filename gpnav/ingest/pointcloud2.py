@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from gpnav.ingest.scan import finite_rows
+
 # sensor_msgs/PointField datatype constants -> NumPy type codes (without byte order).
 DATATYPES: dict[int, str] = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
 DATATYPE_OF: dict[str, int] = {v: k for k, v in DATATYPES.items()}
@@ -156,7 +158,7 @@ def decode_xyz(cloud: Any, drop_nonfinite: bool = True) -> np.ndarray:
         for i, c in enumerate("xyz"):
             xyz[:, i] = view[c]
     if drop_nonfinite:
-        xyz = xyz[np.isfinite(xyz).all(axis=1)]
+        xyz = finite_rows(xyz)
     return xyz
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from gpnav.config import GridConfig, PreprocessConfig
 from gpnav.errors import InputError
 from gpnav.grid import levelling_rotation
-from gpnav.ingest.scan import Scan
+from gpnav.ingest.scan import Scan, finite_rows
 
 
 def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarray:
@@ -32,12 +32,12 @@ def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarra
 
     Raises InputError naming ``scan.source`` when no finite point is left.
     """
-    points = np.asarray(scan.points, dtype=np.float64)
-    points = points[np.isfinite(points).all(axis=1)]
+    points = finite_rows(np.asarray(scan.points, dtype=np.float64))
     if cfg.level and scan.has_attitude:
         points = points @ levelling_rotation(float(scan.roll), float(scan.pitch)).T
 
-    dist = np.linalg.norm(points if cfg.range_3d else points[:, :2], axis=1)
+    x, y, z = points.T
+    dist = np.sqrt(x * x + y * y + z * z if cfg.range_3d else x * x + y * y)
     keep = (dist >= cfg.min_range_m) & (dist <= cfg.max_range_m)
     if cfg.crop_to_map:
         half_x = grid.width_m / 2 + cfg.margin_m

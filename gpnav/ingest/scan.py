@@ -7,6 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def finite_rows(points: np.ndarray) -> np.ndarray:
+    """The rows of ``points`` (n, k) whose values are all finite: the array itself when every
+    value is (the usual case: one pass, no copy), else a copy without the others."""
+    if np.isfinite(points).all():
+        return points
+    return points[np.isfinite(points).all(axis=1)]
+
+
 @dataclass
 class Scan:
     """One LiDAR sweep.

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from gpnav.atomic import remove_temporaries, write_json
 from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import ConfigError, FitError, GpnavError, InputError
 from gpnav.grid import GridGeometry
-from gpnav.ingest.scan import Scan
+from gpnav.ingest.scan import Scan, finite_rows
 from gpnav.mapping.fusion import (
     cell_statistics,
     contact_points,
@@ -68,6 +69,7 @@ def map_points(
     known_drops: np.ndarray | None = None,
     landing_m: np.ndarray | None = None,
     viewed: np.ndarray | None = None,
+    pending_sight_lines: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
@@ -85,7 +87,9 @@ def map_points(
     drops too (``gpnav.traversability.negative_obstacles``). With ``viewed`` (H x W bool: the
     cells an earlier scan, whose points these include, would have seen) the unobserved cells of
     the blind disc there that no point lies near are unseen ground (layer ``unseen``,
-    ``preprocess.unseen_gap_m``), untraversable with the drops. Stage times (s) are in
+    ``preprocess.unseen_gap_m``), untraversable with the drops. ``pending_sight_lines``, where
+    given, is called once the surface is drawn and gives (``bound_m``, ``landing_m``) in their
+    place (``map_scan`` computes them on another thread during the fit). Stage times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
@@ -136,6 +140,9 @@ def map_points(
         )
     slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
+    if pending_sight_lines is not None:
+        bound_m, landing_m = pending_sight_lines()
+        t2 = time.perf_counter()
     drop = np.zeros(shape, dtype=bool)
     roll = pitch = 0.0
     if pose is not None and np.all(np.isfinite(pose[3:5])):
@@ -208,38 +215,49 @@ def map_scan(
     from gpnav.ingest.preprocess import preprocess
 
     t0 = time.perf_counter()
-    points = preprocess(scan, cfg.preprocess, cfg.grid)
-    geometry = grid_geometry(cfg)
-    viewed = None
-    if memory is not None and scan.pose is not None:
-        # an earlier scan's beams reach the ground beyond its blind disc on level ground
-        half_fov = np.deg2rad(cfg.lidar.vertical_fov_deg) / 2
-        inner = cfg.robot.sensor_height_m / np.tan(half_fov) + cfg.grid.resolution_m
-        viewed = memory.viewed(scan.pose, geometry, inner, cfg.preprocess.max_range_m)
-        points = memory.merge(points, scan.pose, geometry)
-    bound = landing = None
-    if cfg.preprocess.negative_obstacles:
-        bound, landing = scan_sight_lines(scan, cfg)
-    known = None
-    if memory is not None and scan.pose is not None:
-        known = memory.recall_drops(scan.pose, geometry)
-    t1 = time.perf_counter()
-    local_map = map_points(
-        points,
-        cfg,
-        model,
-        stamp_ns=scan.stamp_ns,
-        frame_index=scan.index,
-        pose=scan.pose,
-        bound_m=bound,
-        known_drops=known,
-        landing_m=landing,
-        viewed=viewed,
-    )
+    waited_s = 0.0
+    with ThreadPoolExecutor(max_workers=1) as background:
+        # the sight lines need only the raw scan: they run beside preprocessing and the fit
+        # (NumPy and torch release the GIL), which takes a map step's time down by about them
+        pending = None
+        if cfg.preprocess.negative_obstacles:
+            pending = background.submit(scan_sight_lines, scan, cfg)
+
+        def wait_for_sight_lines() -> tuple[np.ndarray, np.ndarray]:
+            nonlocal waited_s
+            started = time.perf_counter()
+            result = pending.result()
+            waited_s = time.perf_counter() - started
+            return result
+
+        points = preprocess(scan, cfg.preprocess, cfg.grid)
+        geometry = grid_geometry(cfg)
+        viewed = None
+        if memory is not None and scan.pose is not None:
+            # an earlier scan's beams reach the ground beyond its blind disc on level ground
+            half_fov = np.deg2rad(cfg.lidar.vertical_fov_deg) / 2
+            inner = cfg.robot.sensor_height_m / np.tan(half_fov) + cfg.grid.resolution_m
+            viewed = memory.viewed(scan.pose, geometry, inner, cfg.preprocess.max_range_m)
+            points = memory.merge(points, scan.pose, geometry)
+        known = None
+        if memory is not None and scan.pose is not None:
+            known = memory.recall_drops(scan.pose, geometry)
+        t1 = time.perf_counter()
+        local_map = map_points(
+            points,
+            cfg,
+            model,
+            stamp_ns=scan.stamp_ns,
+            frame_index=scan.index,
+            pose=scan.pose,
+            known_drops=known,
+            viewed=viewed,
+            pending_sight_lines=wait_for_sight_lines if pending is not None else None,
+        )
     if memory is not None and scan.pose is not None:
         # the drops themselves, not their widening: widened again next frame, they would grow
         memory.remember_drops(local_map["drop"] > 0, scan.pose, local_map.geometry)
-    local_map.timings_s["preprocess"] = t1 - t0
+    local_map.timings_s["preprocess"] = t1 - t0 + waited_s  # what the fit did not hide
     local_map.timings_s["total"] = time.perf_counter() - t0
     return local_map
 
@@ -250,8 +268,7 @@ def scan_sight_lines(scan: Scan, cfg: GpnavConfig) -> tuple[np.ndarray, np.ndarr
     levelled as ``preprocess`` levels them."""
     from gpnav.grid import levelling_rotation
 
-    raw = np.asarray(scan.points, dtype=np.float64)
-    raw = raw[np.isfinite(raw).all(axis=1)]
+    raw = finite_rows(np.asarray(scan.points, dtype=np.float64))
     rotation = np.eye(3)
     if cfg.preprocess.level and scan.has_attitude:
         rotation = levelling_rotation(float(scan.roll), float(scan.pitch))

@@ -10,8 +10,9 @@ constant mean pulls the slope towards 0 at the rim of the data) or a constant c.
 approximation is Titsias' SGPR (``gpytorch.kernels.InducingPointKernel``) with m inducing
 inputs U taken from the data by farthest-point sampling.
 Hyperparameters (length-scale l, output scale s, noise sigma_n^2, mean c and g; RQ's alpha)
-live in GPyTorch's kernel, mean and likelihood modules (with their constraints) and maximise
-Titsias' collapsed bound. The mean is profiled out exactly (its generalised least-squares fit
+are those of GPyTorch's kernel, mean and likelihood modules (their constraints bound the
+search; ``SGPElevationMap.gpytorch_model`` builds a fit's model) and maximise Titsias'
+collapsed bound. The mean is profiled out exactly (its generalised least-squares fit
 for the kernel values, from the bound's own factors), so the search runs over the log kernel
 values only; the bound and its gradient are computed in closed form (``_collapsed_bound``,
 checked against autograd through GPyTorch's kernel in the tests). BFGS with box bounds and a
@@ -610,7 +611,7 @@ class SGPElevationMap:
                 raise FitError(f"no positive-definite SGP posterior for {len(pts)} points")
         self._posterior = posterior
         self._data = (x, y, u)
-        self._model_for(x, y, u).set_hyperparameters(h)
+        self._model = None  # built from these on demand (``gpytorch_model``)
         self.hyperparameters = h
         self.fit_info = {
             "points": len(pts),
@@ -624,16 +625,16 @@ class SGPElevationMap:
             self.fit_info["inverse_hessian"] = [float(v) for v in self._inverse_hessian.ravel()]
         return h
 
-    def _model_for(self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor) -> SGPRModel:
-        """The GPyTorch model, kept across frames, holding these points and inducing inputs."""
-        model = self._model
-        if model is None or model.covar_module.inducing_points.shape != u.shape:
-            model = SGPRModel(x, y, u, self.config)
-        else:
-            model.set_train_data(x, y, strict=False)
-            model.covar_module.inducing_points.data.copy_(u)
-        self._model = model
-        return model
+    def gpytorch_model(self) -> SGPRModel:
+        """The GPyTorch SGPR model of the last fit: its points, inducing inputs and
+        hyperparameters. Built on demand: the fit and the prediction do not need it."""
+        if self._data is None or self.hyperparameters is None:
+            raise FitError("the elevation model has not been fitted")
+        if self._model is None:
+            with torch_threads(self.config.torch_threads):
+                self._model = SGPRModel(*self._data, self.config)
+                self._model.set_hyperparameters(self.hyperparameters)
+        return self._model
 
     def _log_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds of the log hyperparameters (length-scale, output scale, noise[, alpha]):
@@ -658,8 +659,10 @@ class SGPElevationMap:
         values (length-scale, output scale, noise[, RQ alpha]) by BFGS with box bounds and a
         backtracking (Armijo) line search, from ``start`` and the curvature ``inverse_hessian``
         (None: a scaled identity), for at most ``iterations`` iterations or until the gradient
-        (``tolerance_grad``) or a step's predicted gain (``tolerance_change``, both per point)
-        is small. The curvature it ends with is kept for the next frame. Returns (the values,
+        (``tolerance_grad``) or the next step's predicted gain (``tolerance_change``, both per
+        point) is small; the latter only once a full step's actual gain came within a factor 2
+        of its prediction (the curvature carried over from the last frame was learned on other
+        points). The curvature it ends with is kept for the next frame. Returns (the values,
         bound evaluations, their posterior from the last evaluation's factors or None); values
         None, after one evaluation, when the bound at ``start`` (nats; -inf where it cannot be
         evaluated) lies below ``floor``.
@@ -697,6 +700,7 @@ class SGPElevationMap:
         h_inv = inverse_hessian
         if h_inv is not None and h_inv.shape != (len(theta), len(theta)):
             h_inv = None
+        modelled = False  # the last step's actual gain matched the quadratic model's
         for _ in range(iterations):
             blocked = ((theta <= lower) & (grad > 0)) | ((theta >= upper) & (grad < 0))
             g_free = np.where(blocked, 0.0, grad)
@@ -709,7 +713,7 @@ class SGPElevationMap:
                 h_inv, scaled = None, True
                 step = _quasi_newton_step(None, grad, blocked)
                 gain = -float(step @ g_free)
-            if 0.5 * gain < c.tolerance_change:
+            if modelled and 0.5 * gain < c.tolerance_change:
                 break
             t = 1.0
             for _ in range(_LINE_SEARCH_STEPS):
@@ -729,6 +733,8 @@ class SGPElevationMap:
                 rho = 1.0 / sy
                 v = np.eye(len(theta)) - rho * np.outer(s_vec, y_vec)
                 h_inv = v @ h_inv @ v.T + rho * np.outer(s_vec, s_vec)
+            predicted = -float(grad @ (candidate - theta)) - 0.5 * t * t * gain
+            modelled = t == 1.0 and 0.5 * predicted <= loss - new_loss <= 2.0 * predicted
             theta, loss, grad, result = candidate, new_loss, new_grad, new_result
         self._inverse_hessian = h_inv
         values = np.exp(theta)
@@ -751,10 +757,8 @@ class SGPElevationMap:
     def bound(self, hyperparameters: Hyperparameters | None = None) -> float:
         """The collapsed bound per point (nats) of the last fit's points at ``hyperparameters``
         (default: the fitted ones), to compare a fit with a converged one."""
-        if self._model is None or self._data is None or self.hyperparameters is None:
-            raise FitError("the elevation model has not been fitted")
+        model = self.gpytorch_model()
         x, y, u = self._data
-        model = self._model
         with torch.no_grad(), torch_threads(self.config.torch_threads):
             model.set_hyperparameters(hyperparameters or self.hyperparameters)
             value = float(model.collapsed_bound(x, y, u)) / len(y)

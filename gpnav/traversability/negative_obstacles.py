@@ -52,14 +52,16 @@ def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np
         return np.empty((0, 3))
     half = np.deg2rad(lidar.vertical_fov_deg) / 2
     spacing = 2 * half / (lidar.beams - 1)
-    elevation = np.arctan2(pts[:, 2], np.hypot(pts[:, 0], pts[:, 1]))
+    x, y, z = pts.T
+    horizontal_sq = x * x + y * y
+    elevation = np.arctan2(z, np.sqrt(horizontal_sq))
     ring_f = (elevation + half) / spacing
     ring = np.rint(ring_f).astype(np.int64)
     on_pattern = (np.abs(ring_f - ring) * spacing <= _RING_TOLERANCE_RAD) & (ring >= 0)
     on_pattern &= ring < lidar.beams
     if on_pattern.mean() < _RING_MATCH_SHARE:
         return np.empty((0, 3))
-    azimuth = np.arctan2(pts[:, 1], pts[:, 0])
+    azimuth = np.arctan2(y, x)
     abin = ((azimuth + np.pi) / (2 * np.pi) * _NO_RETURN_AZIMUTHS).astype(np.int64)
     abin = np.clip(abin, 0, _NO_RETURN_AZIMUTHS - 1)
     seen = np.zeros((lidar.beams, _NO_RETURN_AZIMUTHS), dtype=bool)
@@ -67,7 +69,7 @@ def missing_beam_directions(sensor_points: np.ndarray, lidar: LidarConfig) -> np
     # A beam that met something inside the sensor's minimum range returns nothing either: where
     # any return of an azimuth (or its neighbours) lies that close, its missing beams say nothing.
     close = np.zeros(_NO_RETURN_AZIMUTHS, dtype=bool)
-    close[abin[np.linalg.norm(pts, axis=1) < _NEAR_FACTOR * lidar.min_range_m]] = True
+    close[abin[horizontal_sq + z * z < (_NEAR_FACTOR * lidar.min_range_m) ** 2]] = True
     close = close | np.roll(close, 1) | np.roll(close, -1)
     # only runs of three empty bins (6 deg) count: sparse azimuth sampling and single drop-outs
     # leave isolated gaps, a drop leaves a run

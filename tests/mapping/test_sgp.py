@@ -51,7 +51,7 @@ def test_closed_form_posterior_matches_gpytorch(kernel: str, mean: str) -> None:
 
     # GPyTorch's eval mode adds diag(K - Q) to the training covariance too (FITC-like); without
     # it, its posterior is the Titsias/DTC one we compute, whose variance adds k** - Q** back.
-    gp = model._model
+    gp = model.gpytorch_model()
     gp.eval()
     xq = torch.from_numpy(query)
     with torch.no_grad(), gpytorch.settings.sgpr_diagonal_correction(False):
@@ -168,9 +168,9 @@ def test_unknown_kernel_is_a_config_error_at_load() -> None:
 def test_model_is_gpytorch_sgpr() -> None:
     model = SGPElevationMap(_config("matern52"))
     model.fit(_bumpy_points())
-    assert isinstance(model._model, SGPRModel)
-    assert isinstance(model._model.covar_module, gpytorch.kernels.InducingPointKernel)
-    assert isinstance(model._model.scaled.base_kernel, gpytorch.kernels.MaternKernel)
+    assert isinstance(model.gpytorch_model(), SGPRModel)
+    assert isinstance(model.gpytorch_model().covar_module, gpytorch.kernels.InducingPointKernel)
+    assert isinstance(model.gpytorch_model().scaled.base_kernel, gpytorch.kernels.MaternKernel)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
