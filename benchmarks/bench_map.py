@@ -265,8 +265,10 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
 def baseline_package(rev: str) -> str:
     """REV's ``gpnav`` package, importable beside this one as ``gpnav_<rev>`` (a copy from
     ``git archive`` in a temporary folder, its own imports renamed); returns the name."""
+    import atexit
     import importlib
     import re
+    import shutil
     import tarfile
     import tempfile
     from io import BytesIO
@@ -275,6 +277,7 @@ def baseline_package(rev: str) -> str:
     name = "gpnav_" + re.sub(r"\W", "_", rev)
     archive = subprocess.run(["git", "archive", rev, "gpnav"], capture_output=True, check=True)
     root = Path(tempfile.mkdtemp(prefix="gpnav-baseline-"))
+    atexit.register(shutil.rmtree, root, True)
     with tarfile.open(fileobj=BytesIO(archive.stdout)) as tar:
         tar.extractall(root, filter="data")
     (root / "gpnav").rename(root / name)

@@ -105,12 +105,12 @@ def main() -> None:
         for m in args.methods.split(","):
             folders.append(str(out) + ("" if m == "gp-rrt" else f"-{m}") + suffix)
         print(" ".join(cmd), flush=True)
-        if not args.dry_run:
-            subprocess.run(cmd, check=True, env=env)
+        if not args.dry_run and subprocess.run(cmd, env=env).returncode:
+            sys.exit(f"table1: {row.name} failed (its error above); the rows before it stand")
     report = [*cli, "report", *folders, "--out", str(args.out / "report")]
     print(" ".join(report), flush=True)
-    if not args.dry_run:
-        subprocess.run(report, check=True, env=env)
+    if not args.dry_run and subprocess.run(report, env=env).returncode:
+        sys.exit("table1: the report failed (its error above); the trial folders stand")
 
 
 if __name__ == "__main__":
