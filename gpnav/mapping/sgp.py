@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields
 from typing import NamedTuple
@@ -592,8 +593,9 @@ class SGPElevationMap:
         # the last frame's values must explain these points at least as well as the data's own
         # (measured: noise at its floor over flat ground, then a pit's rim in view; from there a
         # line search leapt to lengthscale and output scale at their bounds), else start afresh
-        floor = _bound_or_inf(data, c, default) if warm else -math.inf
-        learned, steps, posterior = self._learn(data, start, iterations, curvature, floor)
+        with ThreadPoolExecutor(max_workers=1) as background:  # beside the warm iterations
+            floor = background.submit(_bound_or_inf, data, c, default) if warm else None
+            learned, steps, posterior = self._learn(data, start, iterations, curvature, floor)
         restarted = learned is None
         if learned is None:
             start = default
@@ -653,7 +655,7 @@ class SGPElevationMap:
         start: Hyperparameters,
         iterations: int,
         inverse_hessian: np.ndarray | None,
-        floor: float = -math.inf,
+        floor: Future[float] | None = None,
     ) -> tuple[Hyperparameters | None, int, dict[str, torch.Tensor] | None]:
         """Maximise the collapsed bound, the mean profiled out exactly, over the log kernel
         values (length-scale, output scale, noise[, RQ alpha]) by BFGS with box bounds and a
@@ -664,8 +666,9 @@ class SGPElevationMap:
         of its prediction (the curvature carried over from the last frame was learned on other
         points). The curvature it ends with is kept for the next frame. Returns (the values,
         bound evaluations, their posterior from the last evaluation's factors or None); values
-        None, after one evaluation, when the bound at ``start`` (nats; -inf where it cannot be
-        evaluated) lies below ``floor``.
+        None when the bound at ``start`` (nats; -inf where it cannot be evaluated) lies below
+        the one ``floor`` gives. ``floor`` is computed on another thread meanwhile: it is
+        checked after each iteration once it is there, and at the end.
         """
         c = self.config
         n = len(data.y)
@@ -692,9 +695,16 @@ class SGPElevationMap:
             return -result.value / n, -result.gradient * values / n, result
 
         loss, grad, result = evaluate(theta)
-        if -loss * n < floor:
-            return None, evaluations, None
+        start_bound = -loss * n
+
+        def below_floor(wait: bool) -> bool:
+            if floor is None or not (wait or floor.done()):
+                return False
+            return start_bound < floor.result()
+
         if result is None:  # not evaluable at the start: the start stands, for the fallbacks
+            if below_floor(wait=True):
+                return None, evaluations, None
             self._inverse_hessian = None
             return start, evaluations, None
         h_inv = inverse_hessian
@@ -702,6 +712,8 @@ class SGPElevationMap:
             h_inv = None
         modelled = False  # the last step's actual gain matched the quadratic model's
         for _ in range(iterations):
+            if below_floor(wait=False):
+                return None, evaluations, None
             blocked = ((theta <= lower) & (grad > 0)) | ((theta >= upper) & (grad < 0))
             g_free = np.where(blocked, 0.0, grad)
             if np.max(np.abs(g_free)) <= c.tolerance_grad:
@@ -736,6 +748,8 @@ class SGPElevationMap:
             predicted = -float(grad @ (candidate - theta)) - 0.5 * t * t * gain
             modelled = t == 1.0 and 0.5 * predicted <= loss - new_loss <= 2.0 * predicted
             theta, loss, grad, result = candidate, new_loss, new_grad, new_result
+        if below_floor(wait=True):
+            return None, evaluations, None
         self._inverse_hessian = h_inv
         values = np.exp(theta)
         coefs = [float(v) for v in result.mean]
