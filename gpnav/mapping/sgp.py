@@ -604,7 +604,7 @@ class SGPElevationMap:
         h, fallback = learned, False
         if posterior is None:  # the learned values' own factors failed: fall back
             for h in dict.fromkeys((learned, start, default)):
-                posterior = self._closed_form(x, y, u, h)
+                posterior = self._closed_form(data, h)
                 if posterior is not None:
                     break
                 fallback = True
@@ -779,33 +779,19 @@ class SGPElevationMap:
             model.set_hyperparameters(self.hyperparameters)
         return value
 
-    def _closed_form(
-        self, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, h: Hyperparameters
-    ) -> dict[str, torch.Tensor] | None:
-        """Factors of the SGPR posterior (see the module docstring), or None if not PD."""
+    def _closed_form(self, data: _FitData, h: Hyperparameters) -> dict[str, torch.Tensor] | None:
+        """The SGPR posterior at ``h`` (its mean too) from the bound's own factors, with more
+        jitter where the Cholesky fails; None if none is positive definite and finite."""
         if not all(math.isfinite(v) for v in h.to_dict().values()):
             return None
-        s, sn = h.outputscale_m2, math.sqrt(h.noise_m2)
-        kuu = s * _profile(self.config.kernel, _sq_dist(u, u) / h.lengthscale_m**2, h.alpha)[0]
-        eye = torch.eye(len(u), dtype=torch.float64)
-        for jitter in (self.config.jitter, 1e-5, 1e-4, 1e-3):
-            lu, info = torch.linalg.cholesky_ex(kuu + jitter * s * eye)
-            if info == 0:
-                break
-        else:
-            return None
-        kuf = self._k(u, x, h)
-        a = torch.linalg.solve_triangular(lu, kuf, upper=False) / sn
-        lb, info = torch.linalg.cholesky_ex(eye + a @ a.T)
-        if info != 0:
-            return None
-        residual = y - _mean_function(x, h)
-        c = torch.linalg.solve_triangular(lb, (a @ residual)[:, None], upper=False)[:, 0] / sn
-        return _posterior(u, lu, lb, c, torch.cholesky_inverse(lb))
-
-    def _k(self, a: torch.Tensor, b: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
-        d2 = _sq_dist(a, b) / h.lengthscale_m**2
-        return h.outputscale_m2 * _profile(self.config.kernel, d2, h.alpha)[0]
+        c, mean = self.config, _mean_coefficients(h, self.config.mean)
+        for jitter in (c.jitter, 1e-5, 1e-4, 1e-3):
+            try:
+                bound = _collapsed_bound(data, c.kernel, jitter, _kernel_values(h), mean, True)
+            except (RuntimeError, ValueError):  # a Cholesky that failed
+                continue
+            return _posterior(data.u, *bound.factors)
+        return None
 
     def predict(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Posterior mean (q,) m, latent variance (q,) m^2 and mean gradient (q, 2) at ``xy``."""

@@ -229,3 +229,15 @@ def test_a_warm_start_from_frame_file_values_fits_as_the_uninterrupted_model() -
         damaged.warm_start({**recorded, "inverse_hessian": curvature})
         h = damaged.fit(later)
         assert np.isfinite(h.lengthscale_m) and damaged.fit_info["warm"]
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_fallback_posterior_is_the_fits_own(kernel: str) -> None:
+    """The fallback (``_closed_form``, used where the learned values' factors failed) gives the
+    posterior the fit built from its last bound evaluation, at the same values."""
+    model = SGPElevationMap(_config(kernel))
+    model.fit(_bumpy_points())
+    x, y, u = model._data
+    fallback = model._closed_form(_FitData.of(x, y, u, model.config.mean), model.hyperparameters)
+    for key in ("w", "c"):
+        np.testing.assert_allclose(fallback[key], model._posterior[key], rtol=1e-9, atol=1e-9)
