@@ -18,10 +18,11 @@ frame in one process, and with ``--convergence`` REV's SGP fit beside this one).
 from __future__ import annotations
 
 import argparse
+import functools
+import importlib
 import subprocess
 import sys
 import time
-import types
 
 import gpytorch
 import numpy as np
@@ -172,19 +173,12 @@ def fit_sets(bowl_scans: list[Scan], drive_frames: int) -> list[tuple[str, SGPCo
 def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -> None:
     """Each warm fit's bound against a fit of the same points run to convergence from a cold
     start (500 iterations, tolerances 1e-10 / 1e-14), and the warm fits' times; with
-    ``baseline`` (a git revision) its ``gpnav/mapping/sgp.py`` fits the same points in the same
-    process, frame by frame in alternating order (3 passes), so both see the same machine."""
+    ``baseline`` (a git revision) its SGP fit (``baseline_package``) fits the same points, with
+    this configuration, in the same process, frame by frame in alternating order (3 passes), so
+    both see the same machine."""
     models = {"this code": SGPElevationMap}
     if baseline:
-        source = subprocess.run(
-            ["git", "show", f"{baseline}:gpnav/mapping/sgp.py"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-        module = types.ModuleType("baseline_sgp")
-        sys.modules[module.__name__] = module  # dataclasses look their module up
-        exec(compile(source, f"{baseline}:gpnav/mapping/sgp.py", "exec"), module.__dict__)
+        module = importlib.import_module(f"{baseline_package(baseline)}.mapping.sgp")
         models[baseline] = module.SGPElevationMap
     print("\nwarm fits against converged ones (bound per point, nats), one torch thread")
     print(f"{'frames':<22}{'code':<12}{'max gap %':>10}{'median gap %':>13}{'evals':>7}{'ms':>8}")
@@ -262,11 +256,11 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
         print(f"  {inducing} inducing, {len(x)} points: {c:.2f} / {a:.2f}  ({a / c:.2f}x)")
 
 
+@functools.cache
 def baseline_package(rev: str) -> str:
     """REV's ``gpnav`` package, importable beside this one as ``gpnav_<rev>`` (a copy from
     ``git archive`` in a temporary folder, its own imports renamed); returns the name."""
     import atexit
-    import importlib
     import re
     import shutil
     import tarfile
@@ -293,8 +287,6 @@ def step_beside(scans: list[Scan], rev: str, passes: int = 4) -> None:
     """The map step of REV's code and this code on the same frames, alternating frame by frame
     in one process (``passes`` times over the frames, a fresh model each pass): stage medians
     and the per-frame ratio of the totals, which the machine's swings do not move."""
-    import importlib
-
     name = baseline_package(rev)
     base_pipeline = importlib.import_module(f"{name}.mapping.pipeline")
     base_cfg = importlib.import_module(f"{name}.config").GpnavConfig()
