@@ -65,11 +65,9 @@ def map_points(
     stamp_ns: int = 0,
     frame_index: int = 0,
     pose: np.ndarray | None = None,
-    bound_m: np.ndarray | None = None,
+    sight_line_bounds: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
     known_drops: np.ndarray | None = None,
-    landing_m: np.ndarray | None = None,
     viewed: np.ndarray | None = None,
-    pending_sight_lines: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
@@ -78,18 +76,16 @@ def map_points(
     by the pose's roll and pitch when the points were levelled with them). With
     ``sgp.fuse_cells`` each cell's points are fused with the GP's prediction
     (``gpnav.mapping.fusion``); the variance layer is the predictive variance of the cell's
-    height. ``bound_m`` (H x W, NaN where unknown) is the sight-line bound of
-    ``gpnav.traversability.negative_obstacles``: unobserved cells are lowered to it, and those
-    that lie a step below the nearest observed ground, or in a hole no beam reached, are
-    untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W bool, from
-    the last scans) that this scan does not observe. With ``landing_m`` (H x W, the height at
-    which each cell's bounding ray ended) the unobserved cells in the shadow of an edge are
-    drops too (``gpnav.traversability.negative_obstacles``). With ``viewed`` (H x W bool: the
+    height. ``sight_line_bounds``, called once the surface is drawn (``map_scan`` computes
+    them on another thread during the fit), gives the sight-line bound (H x W, m, NaN where
+    unknown) of ``gpnav.traversability.negative_obstacles`` and the height at which each
+    cell's bounding ray ended: unobserved cells are lowered to the bound, and those that lie a
+    step below the nearest observed ground, in a hole no beam reached or in the shadow of an
+    edge are untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W
+    bool, from the last scans) that this scan does not observe. With ``viewed`` (H x W bool: the
     cells an earlier scan, whose points these include, would have seen) the unobserved cells of
     the blind disc there that no point lies near are unseen ground (layer ``unseen``,
-    ``preprocess.unseen_gap_m``), untraversable with the drops. ``pending_sight_lines``, where
-    given, is called once the surface is drawn and gives (``bound_m``, ``landing_m``) in their
-    place (``map_scan`` computes them on another thread during the fit). Stage times (s) are in
+    ``preprocess.unseen_gap_m``), untraversable with the drops. Stage times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
@@ -140,8 +136,9 @@ def map_points(
         )
     slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
-    if pending_sight_lines is not None:
-        bound_m, landing_m = pending_sight_lines()
+    bound_m = landing_m = None
+    if sight_line_bounds is not None:
+        bound_m, landing_m = sight_line_bounds()
         t2 = time.perf_counter()
     drop = np.zeros(shape, dtype=bool)
     roll = pitch = 0.0
@@ -252,7 +249,7 @@ def map_scan(
             pose=scan.pose,
             known_drops=known,
             viewed=viewed,
-            pending_sight_lines=wait_for_sight_lines if pending is not None else None,
+            sight_line_bounds=wait_for_sight_lines if pending is not None else None,
         )
     if memory is not None and scan.pose is not None:
         # the drops themselves, not their widening: widened again next frame, they would grow
