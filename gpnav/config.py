@@ -92,8 +92,9 @@ class SGPConfig:
     jitter: float = 1e-6
     min_points: int = 20  # fewer finite points than this cannot be fitted
     seed: int = 0
-    # torch threads during fit and predict (restored after); 0 keeps torch's own setting.
-    # Small matrices: one thread measured 10-40x faster than two on the 2-core machine.
+    # torch and BLAS (NumPy's and SciPy's OpenBLAS) threads during fit and predict (restored
+    # after); 0 keeps both as they are. Small matrices: one torch thread measured 10-40x faster
+    # than two on the 2-core machine, and the map step's other threads use the second core.
     torch_threads: int = 1
     # Per-cell evidence fused with the GP: a cell holding points takes the precision-weighted
     # mean of the GP's prediction (latent variance + noise) and the mean of its points (their

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import ConfigError, FitError, GpnavError, InputError
 from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan, finite_rows
+from gpnav.mapping.background import background
 from gpnav.mapping.fusion import (
     cell_statistics,
     contact_points,
@@ -213,44 +213,43 @@ def map_scan(
 
     t0 = time.perf_counter()
     waited_s = 0.0
-    with ThreadPoolExecutor(max_workers=1) as background:
-        # the sight lines need only the raw scan: they run beside preprocessing and the fit
-        # (NumPy and torch release the GIL), which takes a map step's time down by about them
-        pending = None
-        if cfg.preprocess.negative_obstacles:
-            pending = background.submit(scan_sight_lines, scan, cfg)
+    # the sight lines need only the raw scan: they run beside preprocessing and the fit,
+    # which takes a map step's time down by about them
+    pending = None
+    if cfg.preprocess.negative_obstacles:
+        pending = background().submit(scan_sight_lines, scan, cfg)
 
-        def wait_for_sight_lines() -> tuple[np.ndarray, np.ndarray]:
-            nonlocal waited_s
-            started = time.perf_counter()
-            result = pending.result()
-            waited_s = time.perf_counter() - started
-            return result
+    def wait_for_sight_lines() -> tuple[np.ndarray, np.ndarray]:
+        nonlocal waited_s
+        started = time.perf_counter()
+        result = pending.result()
+        waited_s = time.perf_counter() - started
+        return result
 
-        points = preprocess(scan, cfg.preprocess, cfg.grid)
-        geometry = grid_geometry(cfg)
-        viewed = None
-        if memory is not None and scan.pose is not None:
-            # an earlier scan's beams reach the ground beyond its blind disc on level ground
-            half_fov = np.deg2rad(cfg.lidar.vertical_fov_deg) / 2
-            inner = cfg.robot.sensor_height_m / np.tan(half_fov) + cfg.grid.resolution_m
-            viewed = memory.viewed(scan.pose, geometry, inner, cfg.preprocess.max_range_m)
-            points = memory.merge(points, scan.pose, geometry)
-        known = None
-        if memory is not None and scan.pose is not None:
-            known = memory.recall_drops(scan.pose, geometry)
-        t1 = time.perf_counter()
-        local_map = map_points(
-            points,
-            cfg,
-            model,
-            stamp_ns=scan.stamp_ns,
-            frame_index=scan.index,
-            pose=scan.pose,
-            known_drops=known,
-            viewed=viewed,
-            sight_line_bounds=wait_for_sight_lines if pending is not None else None,
-        )
+    points = preprocess(scan, cfg.preprocess, cfg.grid)
+    geometry = grid_geometry(cfg)
+    viewed = None
+    if memory is not None and scan.pose is not None:
+        # an earlier scan's beams reach the ground beyond its blind disc on level ground
+        half_fov = np.deg2rad(cfg.lidar.vertical_fov_deg) / 2
+        inner = cfg.robot.sensor_height_m / np.tan(half_fov) + cfg.grid.resolution_m
+        viewed = memory.viewed(scan.pose, geometry, inner, cfg.preprocess.max_range_m)
+        points = memory.merge(points, scan.pose, geometry)
+    known = None
+    if memory is not None and scan.pose is not None:
+        known = memory.recall_drops(scan.pose, geometry)
+    t1 = time.perf_counter()
+    local_map = map_points(
+        points,
+        cfg,
+        model,
+        stamp_ns=scan.stamp_ns,
+        frame_index=scan.index,
+        pose=scan.pose,
+        known_drops=known,
+        viewed=viewed,
+        sight_line_bounds=wait_for_sight_lines if pending is not None else None,
+    )
     if memory is not None and scan.pose is not None:
         # the drops themselves, not their widening: widened again next frame, they would grow
         memory.remember_drops(local_map["drop"] > 0, scan.pose, local_map.geometry)

@@ -38,9 +38,10 @@ from every point the variance returns to the prior s, which is what the uncertai
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields
 from typing import NamedTuple
@@ -49,9 +50,13 @@ import gpytorch
 import numpy as np
 import torch
 from gpytorch.constraints import GreaterThan, Interval
+from numpy.typing import ArrayLike
+from scipy.linalg import blas, lapack
+from threadpoolctl import ThreadpoolController
 
 from gpnav.config import SGPConfig
 from gpnav.errors import ConfigError, FitError
+from gpnav.mapping.background import background
 
 KERNELS = ("se", "matern32", "matern52", "rq")
 _MAX_LENGTHSCALE_M = 50.0
@@ -59,7 +64,7 @@ _MAX_OUTPUTSCALE_M2 = 100.0
 _MAX_NOISE_M2 = 100.0
 _MIN_ALPHA, _MAX_ALPHA = 1e-2, 1e3  # the RQ kernel's shape
 _LINE_SEARCH_STEPS = 10  # halvings of a quasi-Newton step before the fit stops
-_PREDICT_CHUNK = 16384
+_PREDICT_ELEMENTS = 131072  # query x inducing values a block of the prediction: it stays in cache
 
 
 @dataclass(frozen=True)
@@ -80,15 +85,26 @@ class Hyperparameters:
 
 @contextmanager
 def torch_threads(count: int) -> Iterator[None]:
-    """Run the block with ``count`` torch threads (0: unchanged), restoring the setting after."""
+    """Run the block with ``count`` torch threads and as many BLAS threads (NumPy's and SciPy's
+    OpenBLAS; 0: both unchanged), restoring the settings after."""
     previous = torch.get_num_threads()
     if count > 0 and count != previous:
         torch.set_num_threads(count)
     try:
-        yield
+        if count > 0:
+            with _blas_threads().limit(limits=count, user_api="blas"):
+                yield
+        else:
+            yield
     finally:
         if torch.get_num_threads() != previous:
             torch.set_num_threads(previous)
+
+
+@functools.cache
+def _blas_threads() -> ThreadpoolController:
+    """The BLAS libraries loaded in this process (scanned once: 1 ms)."""
+    return ThreadpoolController()
 
 
 def farthest_point_indices(xy: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -117,82 +133,115 @@ def farthest_point_indices(xy: np.ndarray, count: int, rng: np.random.Generator)
     return chosen
 
 
-def _profile(
-    kernel: str, d2: torch.Tensor, alpha: float | None
-) -> tuple[torch.Tensor, torch.Tensor]:
+def _exp(x: np.ndarray) -> np.ndarray:
+    """exp(x), elementwise, by torch (measured 2-3x NumPy's here) on a view of the same memory:
+    the result keeps x's layout."""
+    return torch.from_numpy(x).exp().numpy()
+
+
+def _profile(kernel: str, d2: np.ndarray, alpha: float | None) -> tuple[np.ndarray, np.ndarray]:
     """Unit-scale kernel g(d2) and dg/d(d2) of the scaled squared distance d2 = |x - x'|^2 / l^2."""
     if kernel == "se":
-        g = torch.exp(-0.5 * d2)
+        g = _exp(-0.5 * d2)
         return g, -0.5 * g
     if kernel == "matern32":
-        r = torch.sqrt(3.0 * d2)
-        e = torch.exp(-r)
+        r = np.sqrt(3.0 * d2)
+        e = _exp(-r)
         return (1.0 + r) * e, -1.5 * e
     if kernel == "matern52":
-        r = torch.sqrt(5.0 * d2)
-        e = torch.exp(-r)
+        r = np.sqrt(5.0 * d2)
+        e = _exp(-r)
         return (1.0 + r + r * r / 3.0) * e, -(5.0 / 6.0) * (1.0 + r) * e
     if kernel == "rq":
         base = 1.0 + d2 / (2.0 * alpha)
-        return base.pow(-alpha), -0.5 * base.pow(-alpha - 1.0)
+        return base ** (-alpha), -0.5 * base ** (-alpha - 1.0)
     raise ConfigError(f"sgp.kernel: unknown kernel {kernel!r} (known: {', '.join(KERNELS)})")
 
 
-def _mean_function(xy: torch.Tensor, h: Hyperparameters) -> torch.Tensor:
+def _mean_function(xy: np.ndarray, h: Hyperparameters) -> np.ndarray:
     """m(p) = c + (dz/dx, dz/dy) . p for points (q, 2)."""
     return h.mean_m + xy[:, 0] * h.mean_dzdx + xy[:, 1] * h.mean_dzdy
 
 
-def _sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Squared distances (p, q) between rows of a (p, 2) and b (q, 2), never negative."""
-    d2 = torch.addmm((b * b).sum(1)[None, :], a, b.T, alpha=-2.0)  # one new p x q buffer
-    return d2.add_((a * a).sum(1)[:, None]).clamp_min_(0.0)
+    d2 = a @ (-2.0 * b.T)
+    d2 += (a * a).sum(1)[:, None]
+    d2 += (b * b).sum(1)[None, :]
+    return np.maximum(d2, 0.0, out=d2)
 
 
-def _alpha_derivative(d2: torch.Tensor, g: torch.Tensor, alpha: float) -> torch.Tensor:
+def _alpha_derivative(d2: np.ndarray, g: np.ndarray, alpha: float) -> np.ndarray:
     """dg/d(alpha) of the unit RQ kernel g = (1 + d2 / (2 alpha))^-alpha."""
     base = 1.0 + d2 / (2.0 * alpha)
-    return g * (d2 / (2.0 * alpha * base) - torch.log(base))
+    return g * (d2 / (2.0 * alpha * base) - np.log(base))
 
 
 def _profile_terms(
-    kernel: str, sq_dist: torch.Tensor, lengthscale: float, alpha: float | None
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    kernel: str, sq_dist: np.ndarray, lengthscale: float, alpha: float | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Unit-scale kernel g(d2) of d2 = sq_dist / l^2, d2 * dg/d(d2) (the length-scale
     derivative's factor) and d2 itself where the kernel's alpha derivative needs it (RQ), in as
     few elementwise passes and new buffers as the kernel allows: they dominate small fits."""
     if kernel == "se":
         half = sq_dist * (-0.5 / lengthscale**2)
-        g = torch.exp(half)
-        return g, half.mul_(g), None
+        g = _exp(half)
+        return g, np.multiply(half, g, out=half), None
     d2 = sq_dist / lengthscale**2
     g, dg = _profile(kernel, d2, alpha)
-    return g, dg.mul_(d2), d2 if kernel == "rq" else None
+    return g, np.multiply(dg, d2, out=dg), d2 if kernel == "rq" else None
 
 
-def _frobenius(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+def _frobenius(x: np.ndarray, y: np.ndarray) -> float:
     """sum(x * y) of two matrices of the same layout, without the product's temporary."""
-    if x.mT.is_contiguous() and y.mT.is_contiguous():
-        x, y = x.mT, y.mT
-    return torch.dot(x.reshape(-1), y.reshape(-1))
+    if x.flags.f_contiguous and y.flags.f_contiguous:
+        x, y = x.T, y.T
+    return (
+        float(np.vdot(x, y))
+        if x.flags.c_contiguous and y.flags.c_contiguous
+        else float(np.sum(x * y))
+    )
+
+
+def _cholesky(a: np.ndarray) -> np.ndarray:
+    """The lower Cholesky factor of the symmetric ``a`` (its lower triangle is read), in
+    Fortran order for the solves; LinAlgError where ``a`` is not positive definite."""
+    factor, info = lapack.dpotrf(a, lower=1, clean=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"Cholesky failed (LAPACK info {info})")
+    return factor
+
+
+def _solve_lower(factor: np.ndarray, b: np.ndarray, transpose: bool = False) -> np.ndarray:
+    """L^-1 b, or L^-T b with ``transpose``, for the lower triangular L = ``factor``
+    (b (m, k); in Fortran order it is not copied on the way in)."""
+    return blas.dtrsm(1.0, factor, b, lower=1, trans_a=int(transpose))
+
+
+def _symmetric(lower: np.ndarray) -> np.ndarray:
+    """The symmetric matrix whose lower triangle ``lower`` holds (its upper triangle is 0)."""
+    full = lower + lower.T
+    full[np.diag_indices(len(full))] *= 0.5
+    return full
 
 
 @dataclass
 class _FitData:
     """One fit's points, the mean's design matrix and the squared distances every bound
-    evaluation of the fit shares (``sq_dist_uf`` column-major, as the solves want it)."""
+    evaluation of the fit shares (``sq_dist_uf`` in Fortran order, as the solves want it)."""
 
-    x: torch.Tensor  # (n, 2)
-    y: torch.Tensor  # (n,)
-    u: torch.Tensor  # (m, 2) inducing inputs
-    design: torch.Tensor  # (n, k): 1 (constant mean) or 1, x, y (linear mean)
-    sq_dist_uu: torch.Tensor  # (m, m)
-    sq_dist_uf: torch.Tensor  # (m, n)
+    x: np.ndarray  # (n, 2)
+    y: np.ndarray  # (n,)
+    u: np.ndarray  # (m, 2) inducing inputs
+    design: np.ndarray  # (n, k): 1 (constant mean) or 1, x, y (linear mean)
+    sq_dist_uu: np.ndarray  # (m, m)
+    sq_dist_uf: np.ndarray  # (m, n)
 
     @classmethod
-    def of(cls, x: torch.Tensor, y: torch.Tensor, u: torch.Tensor, mean: str) -> _FitData:
-        columns = [torch.ones(len(x), 1, dtype=x.dtype)] + ([x] if mean == "linear" else [])
-        return cls(x, y, u, torch.cat(columns, dim=1), _sq_dist(u, u), _sq_dist(x, u).T)
+    def of(cls, x: ArrayLike, y: ArrayLike, u: ArrayLike, mean: str) -> _FitData:
+        x, y, u = (np.asarray(v, dtype=np.float64) for v in (x, y, u))
+        columns = [np.ones((len(x), 1))] + ([x] if mean == "linear" else [])
+        return cls(x, y, u, np.hstack(columns), _sq_dist(u, u), _sq_dist(x, u).T)
 
 
 class _Bound(NamedTuple):
@@ -200,9 +249,9 @@ class _Bound(NamedTuple):
     and the posterior's factors (L, LB, c = LB^-1 A r / sn, B^-1) where the gradient was asked."""
 
     value: float
-    mean: torch.Tensor
+    mean: np.ndarray
     gradient: np.ndarray | None
-    factors: tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor] | None
+    factors: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
 
 
 def _collapsed_bound(
@@ -210,7 +259,7 @@ def _collapsed_bound(
     kernel: str,
     jitter: float,
     kernel_values: tuple[float, float, float, float | None],
-    mean: torch.Tensor | None = None,
+    mean: np.ndarray | None = None,
     gradient: bool = False,
 ) -> _Bound:
     """Titsias' collapsed bound F (nats; see ``SGPRModel.collapsed_bound``) at the kernel values
@@ -230,7 +279,8 @@ def _collapsed_bound(
                   - |L^T alpha|^2 / (2 sn^2) + (n s - sn^2 sum A^2) / (2 sn^4)
 
     and the kernel hyperparameters through dK and dP (both s g(d2 / l^2), elementwise), plus
-    dF/ds's direct -n / (2 sn^2) from the trace term. Inverses are triangular solves; dF/dP is
+    dF/ds's direct -n / (2 sn^2) from the trace term. Inverses are triangular solves (LAPACK
+    and BLAS through SciPy: 1.5-3x torch's MKL on this AMD machine at these sizes); dF/dP is
     never formed (its rank-one part enters the sums as matrix-vector products): the cost is
     the three m x n products and a few elementwise passes.
     """
@@ -238,72 +288,79 @@ def _collapsed_bound(
     y, design = data.y, data.design
     n, m = len(y), len(data.sq_dist_uu)
     sn = math.sqrt(sn2)
-    eye = torch.eye(m, dtype=y.dtype)
+    diagonal = np.diag_indices(m)
     g_uu, h_uu, d_uu = _profile_terms(kernel, data.sq_dist_uu, ell, a_rq)
     g_uf, h_uf, d_uf = _profile_terms(kernel, data.sq_dist_uf, ell, a_rq)
-    kuu = s * (g_uu + jitter * eye)
-    lu = torch.linalg.cholesky(kuu)
-    a0 = torch.linalg.solve_triangular(lu, g_uf, upper=False)  # A = a0 s / sn
+    kuu = s * g_uu
+    kuu[diagonal] += s * jitter
+    lu = _cholesky(kuu)
+    a0 = _solve_lower(lu, g_uf)  # A = a0 s / sn
     scale = s / sn
-    aat = (a0 @ a0.T).mul_(scale**2)
-    lb = torch.linalg.cholesky(eye + aat)
-    columns = torch.cat([design, y[:, None]], dim=1)  # V = [H, y]
-    av = (a0 @ columns).mul_(scale)  # A V
-    cv = torch.linalg.solve_triangular(lb, av, upper=False)  # LB^-1 A V
+    aat = _symmetric(blas.dsyrk(scale**2, a0, lower=1))
+    b = aat.copy()
+    b[diagonal] += 1.0
+    lb = _cholesky(b)
+    columns = np.column_stack([design, y])  # V = [H, y]
+    av = (a0 @ columns) * scale  # A V
+    cv = _solve_lower(lb, av)  # LB^-1 A V
     k = design.shape[1]
     if mean is None:
         gram = (columns.T @ columns - cv.T @ cv) / sn2  # V^T S^-1 V
         # least squares: a design of collinear points (all on a line, all at one place) is
         # singular, and any of its solutions draws the same mean at the points
-        mean = torch.linalg.lstsq(gram[:k, :k], gram[:k, k:], driver="gelsd").solution[:, 0]
-    weights = torch.cat([-mean, torch.ones(1, dtype=y.dtype)])  # r = V weights
+        mean = np.linalg.lstsq(gram[:k, :k], gram[:k, k:], rcond=None)[0][:, 0]
+    weights = np.append(-np.asarray(mean, dtype=np.float64), 1.0)  # r = V weights
     residual = columns @ weights
     ar = av @ weights
     c = (cv @ weights) / sn
     rr = float(residual @ residual)
-    a2 = float(aat.diagonal().sum())
+    a2 = float(np.trace(aat))
     bound = (
         -0.5 * n * math.log(2.0 * math.pi)
         - 0.5 * n * math.log(sn2)
-        - float(lb.diagonal().log().sum())
+        - float(np.log(np.diag(lb)).sum())
         - 0.5 * rr / sn2
         + 0.5 * float(c @ c)
         - 0.5 * (n * s - sn2 * a2) / sn2
     )
     if not gradient:
         return _Bound(bound, mean, None, None)
-    lu_t = lu.T
-    b_inv = torch.cholesky_inverse(lb)
-    alpha = torch.linalg.solve_triangular(lu_t, (b_inv @ ar)[:, None], upper=True)[:, 0] / sn
+    b_inv, info = lapack.dpotri(lb, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"B^-1 failed (LAPACK info {info})")
+    b_inv = _symmetric(b_inv)
+    alpha = _solve_lower(lu, (b_inv @ ar)[:, None], transpose=True)[:, 0] / sn
     s_inv_r = (residual - s * (alpha @ g_uf)) / sn2  # S^-1 r
-    # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, column-major as g_uf
-    x = eye - b_inv
-    w = torch.linalg.solve_triangular(lu_t, x, upper=True).mul_(s / sn2)
-    w_p = (a0.T @ w.T).T
+    # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, in g_uf's layout
+    x = np.eye(m) - b_inv
+    w = _solve_lower(lu, x, transpose=True)
+    w *= s / sn2
+    w_p = (a0.T @ w.T).T  # Fortran order, as g_uf and h_uf: their sums need no copies
     # L^-T X L^-1 = L^-T (L^-T X)^T for the symmetric X = I - B^-1 - A A^T
-    half = torch.linalg.solve_triangular(lu_t, x.sub_(aat), upper=True)
-    g_k = torch.linalg.solve_triangular(lu_t, half.T, upper=True).mul_(0.5)
-    g_k.addr_(alpha, alpha, alpha=-0.5)
+    half = _solve_lower(lu, x - aat, transpose=True)
+    g_k = _solve_lower(lu, half.T, transpose=True)
+    g_k *= 0.5
+    g_k -= 0.5 * np.outer(alpha, alpha)
 
-    def g_p_dot(other: torch.Tensor) -> float:  # sum(dF/dP * other), other m x n
-        return float(_frobenius(w_p, other) + alpha @ (other @ s_inv_r))
+    def g_p_dot(other: np.ndarray) -> float:  # sum(dF/dP * other), other m x n
+        return _frobenius(w_p, other) + float(alpha @ (other @ s_inv_r))
 
     d_noise = (
         -0.5 * (n - m) / sn2
-        - 0.5 * float(b_inv.diagonal().sum()) / sn2
+        - 0.5 * float(np.trace(b_inv)) / sn2
         + 0.5 * (rr - s * float((g_uf @ residual) @ alpha)) / sn2**2
         - 0.5 * float(alpha @ kuu @ alpha) / sn2
         + 0.5 * (n * s - sn2 * a2) / sn2**2
     )
-    d_scale = -0.5 * n / sn2 + float(_frobenius(g_k, kuu)) / s + g_p_dot(g_uf)
+    d_scale = -0.5 * n / sn2 + _frobenius(g_k, kuu) / s + g_p_dot(g_uf)
     # dK/dl = s g'(d2) * (-2 d2 / l), the jitter does not depend on l
-    d_length = -2.0 * s / ell * (float(_frobenius(g_k, h_uu)) + g_p_dot(h_uf))
+    d_length = -2.0 * s / ell * (_frobenius(g_k, h_uu) + g_p_dot(h_uf))
     grads = [d_length, d_scale, d_noise]
     if kernel == "rq":
         grads.append(
             s
             * (
-                float(_frobenius(g_k, _alpha_derivative(d_uu, g_uu, a_rq)))
+                _frobenius(g_k, _alpha_derivative(d_uu, g_uu, a_rq))
                 + g_p_dot(_alpha_derivative(d_uf, g_uf, a_rq))
             )
         )
@@ -311,20 +368,18 @@ def _collapsed_bound(
 
 
 def _posterior(
-    u: torch.Tensor, lu: torch.Tensor, lb: torch.Tensor, c: torch.Tensor, b_inv: torch.Tensor
-) -> dict[str, torch.Tensor] | None:
+    u: np.ndarray, lu: np.ndarray, lb: np.ndarray, c: np.ndarray, b_inv: np.ndarray
+) -> dict[str, np.ndarray] | None:
     """The SGPR posterior (see the module docstring) from the bound's factors L = chol Kuu,
     LB = chol B, c = LB^-1 A r / sn and B^-1; None where it is not finite."""
-    w = torch.linalg.solve_triangular(
-        lu.T, torch.linalg.solve_triangular(lb.T, c[:, None], upper=True), upper=True
-    )[:, 0]
-    if not bool(torch.isfinite(w).all()):
+    lb_t_inv_c = blas.dtrsm(1.0, lb, c[:, None], lower=1, trans_a=1)
+    w = _solve_lower(lu, lb_t_inv_c, transpose=True)[:, 0]
+    if not np.all(np.isfinite(w)):
         return None
     # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1,
     # by two triangular solves: L^-T (L^-T X)^T for the symmetric X
-    eye = torch.eye(len(u), dtype=lu.dtype)
-    half = torch.linalg.solve_triangular(lu.T, eye - b_inv, upper=True)
-    cov = torch.linalg.solve_triangular(lu.T, half.T, upper=True)
+    half = _solve_lower(lu, np.eye(len(u)) - b_inv, transpose=True)
+    cov = _solve_lower(lu, half.T, transpose=True)
     return {"u": u, "c": 0.5 * (cov + cov.T), "w": w}
 
 
@@ -362,10 +417,9 @@ def _kernel_values(h: Hyperparameters) -> tuple[float, float, float, float | Non
     return h.lengthscale_m, h.outputscale_m2, h.noise_m2, h.alpha
 
 
-def _mean_coefficients(h: Hyperparameters, mean: str) -> torch.Tensor:
+def _mean_coefficients(h: Hyperparameters, mean: str) -> np.ndarray:
     """The mean function's coefficients for the design matrix of ``_FitData``."""
-    values = [h.mean_m, h.mean_dzdx, h.mean_dzdy] if mean == "linear" else [h.mean_m]
-    return torch.tensor(values, dtype=torch.float64)
+    return np.array([h.mean_m, h.mean_dzdx, h.mean_dzdy] if mean == "linear" else [h.mean_m])
 
 
 def _bound_or_inf(data: _FitData, cfg: SGPConfig, h: Hyperparameters) -> float:
@@ -373,7 +427,7 @@ def _bound_or_inf(data: _FitData, cfg: SGPConfig, h: Hyperparameters) -> float:
     where it cannot be evaluated (a Cholesky that fails)."""
     try:
         value = _collapsed_bound(data, cfg.kernel, cfg.jitter, _kernel_values(h))[0]
-    except (RuntimeError, ValueError):
+    except ValueError:  # a Cholesky that failed (LinAlgError)
         return -math.inf
     return value if math.isfinite(value) else -math.inf
 
@@ -510,8 +564,8 @@ class SGPElevationMap:
     def __init__(self, config: SGPConfig | None = None) -> None:
         self.config = config or SGPConfig()
         self._model: SGPRModel | None = None
-        self._posterior: dict[str, torch.Tensor] | None = None
-        self._data: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._posterior: dict[str, np.ndarray] | None = None
+        self._data: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._inverse_hessian: np.ndarray | None = None
         self.hyperparameters: Hyperparameters | None = None
         self.fit_info: dict[str, float | int | bool | list[float]] = {}
@@ -579,10 +633,7 @@ class SGPElevationMap:
         if 0 < c.max_points < len(pts):
             pts = pts[rng.choice(len(pts), c.max_points, replace=False)]
         inducing = pts[farthest_point_indices(pts[:, :2], c.inducing_points, rng), :2]
-        x = torch.from_numpy(np.ascontiguousarray(pts[:, :2]))
-        y = torch.from_numpy(np.ascontiguousarray(pts[:, 2]))
-        u = torch.from_numpy(np.ascontiguousarray(inducing))
-        data = _FitData.of(x, y, u, c.mean)
+        data = _FitData.of(pts[:, :2], pts[:, 2], inducing, c.mean)
 
         default = self._default_hyperparameters(pts)
         warm = self.hyperparameters is not None
@@ -593,9 +644,8 @@ class SGPElevationMap:
         # the last frame's values must explain these points at least as well as the data's own
         # (measured: noise at its floor over flat ground, then a pit's rim in view; from there a
         # line search leapt to lengthscale and output scale at their bounds), else start afresh
-        with ThreadPoolExecutor(max_workers=1) as background:  # beside the warm iterations
-            floor = background.submit(_bound_or_inf, data, c, default) if warm else None
-            learned, steps, posterior = self._learn(data, start, iterations, curvature, floor)
+        floor = background().submit(_bound_or_inf, data, c, default) if warm else None
+        learned, steps, posterior = self._learn(data, start, iterations, curvature, floor)
         restarted = learned is None
         if learned is None:
             start = default
@@ -612,12 +662,12 @@ class SGPElevationMap:
                 self.reset()
                 raise FitError(f"no positive-definite SGP posterior for {len(pts)} points")
         self._posterior = posterior
-        self._data = (x, y, u)
+        self._data = (data.x, data.y, data.u)
         self._model = None  # built from these on demand (``gpytorch_model``)
         self.hyperparameters = h
         self.fit_info = {
             "points": len(pts),
-            "inducing": len(u),
+            "inducing": len(data.u),
             "evaluations": steps,
             "warm": warm,
             "restarted": restarted,
@@ -634,7 +684,8 @@ class SGPElevationMap:
             raise FitError("the elevation model has not been fitted")
         if self._model is None:
             with torch_threads(self.config.torch_threads):
-                self._model = SGPRModel(*self._data, self.config)
+                x, y, u = (torch.from_numpy(np.ascontiguousarray(v)) for v in self._data)
+                self._model = SGPRModel(x, y, u, self.config)
                 self._model.set_hyperparameters(self.hyperparameters)
         return self._model
 
@@ -656,7 +707,7 @@ class SGPElevationMap:
         iterations: int,
         inverse_hessian: np.ndarray | None,
         floor: Future[float] | None = None,
-    ) -> tuple[Hyperparameters | None, int, dict[str, torch.Tensor] | None]:
+    ) -> tuple[Hyperparameters | None, int, dict[str, np.ndarray] | None]:
         """Maximise the collapsed bound, the mean profiled out exactly, over the log kernel
         values (length-scale, output scale, noise[, RQ alpha]) by BFGS with box bounds and a
         backtracking (Armijo) line search, from ``start`` and the curvature ``inverse_hessian``
@@ -688,7 +739,7 @@ class SGPElevationMap:
                 result = _collapsed_bound(
                     data, c.kernel, c.jitter, (*map(float, values[:3]), alpha), gradient=True
                 )
-            except (RuntimeError, ValueError):  # a Cholesky that failed
+            except ValueError:  # a Cholesky that failed (LinAlgError)
                 return math.inf, np.zeros_like(t), None
             if not (math.isfinite(result.value) and np.all(np.isfinite(result.gradient))):
                 return math.inf, np.zeros_like(t), None
@@ -772,14 +823,14 @@ class SGPElevationMap:
         """The collapsed bound per point (nats) of the last fit's points at ``hyperparameters``
         (default: the fitted ones), to compare a fit with a converged one."""
         model = self.gpytorch_model()
-        x, y, u = self._data
+        x, y, u = (torch.from_numpy(np.ascontiguousarray(v)) for v in self._data)
         with torch.no_grad(), torch_threads(self.config.torch_threads):
             model.set_hyperparameters(hyperparameters or self.hyperparameters)
             value = float(model.collapsed_bound(x, y, u)) / len(y)
             model.set_hyperparameters(self.hyperparameters)
         return value
 
-    def _closed_form(self, data: _FitData, h: Hyperparameters) -> dict[str, torch.Tensor] | None:
+    def _closed_form(self, data: _FitData, h: Hyperparameters) -> dict[str, np.ndarray] | None:
         """The SGPR posterior at ``h`` (its mean too) from the bound's own factors, with more
         jitter where the Cholesky fails; None if none is positive definite and finite."""
         if not all(math.isfinite(v) for v in h.to_dict().values()):
@@ -788,7 +839,7 @@ class SGPElevationMap:
         for jitter in (c.jitter, 1e-5, 1e-4, 1e-3):
             try:
                 bound = _collapsed_bound(data, c.kernel, jitter, _kernel_values(h), mean, True)
-            except (RuntimeError, ValueError):  # a Cholesky that failed
+            except ValueError:  # a Cholesky that failed (LinAlgError)
                 continue
             return _posterior(data.u, *bound.factors)
         return None
@@ -803,27 +854,27 @@ class SGPElevationMap:
             raise FitError("the elevation model has not been fitted")
         h, p = self.hyperparameters, self._posterior
         kernel, s, inv_l2 = self.config.kernel, h.outputscale_m2, 1.0 / h.lengthscale_m**2
-        xq = torch.from_numpy(np.ascontiguousarray(np.asarray(xy, dtype=np.float64).reshape(-1, 2)))
+        xq = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         # sums over the inducing points as matrix-vector products: w, and w times u's x and y
-        wu = torch.cat([p["w"][:, None], p["w"][:, None] * p["u"]], dim=1)
-        mean_gradient = torch.tensor([h.mean_dzdx, h.mean_dzdy], dtype=torch.float64)
+        wu = np.column_stack([p["w"], p["w"][:, None] * p["u"]])
+        mean_gradient = np.array([h.mean_dzdx, h.mean_dzdy])
         means, variances, grads = [], [], []
-        for start in range(0, max(len(xq), 1), _PREDICT_CHUNK):
-            xs = xq[start : start + _PREDICT_CHUNK]
-            d2 = _sq_dist(xs, p["u"]).mul_(inv_l2)
+        rows = max(64, _PREDICT_ELEMENTS // len(p["u"]))  # 1.4x one block of 2500 x 100
+        for start in range(0, max(len(xq), 1), rows):
+            xs = xq[start : start + rows]
+            d2 = _sq_dist(xs, p["u"])
             if kernel == "se":  # g' = -g / 2
-                g = d2.mul_(-0.5).exp_()
+                d2 *= -0.5 * inv_l2
+                g = _exp(d2)
                 gwu = g @ wu
                 dgwu = -0.5 * gwu
             else:
+                d2 *= inv_l2
                 g, dg = _profile(kernel, d2, h.alpha)
                 gwu, dgwu = g @ wu, dg @ wu
             means.append(_mean_function(xs, h) + s * gwu[:, 0])
-            variances.append((s - (s * s) * (g @ p["c"]).mul_(g).sum(1)).clamp_min(0.0))
+            quadratic = np.einsum("qm,qm->q", g @ p["c"], g)
+            variances.append(np.maximum(s - (s * s) * quadratic, 0.0))
             # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
             grads.append((2.0 * s * inv_l2) * (xs * dgwu[:, :1] - dgwu[:, 1:]) + mean_gradient)
-        return (
-            torch.cat(means).numpy(),
-            torch.cat(variances).numpy(),
-            torch.cat(grads).numpy(),
-        )
+        return np.concatenate(means), np.concatenate(variances), np.concatenate(grads)

@@ -63,7 +63,7 @@ def test_closed_form_posterior_matches_gpytorch(kernel: str, mean: str) -> None:
 
     # and exactly the textbook DTC posterior, computed densely with numpy
     h = model.hyperparameters
-    xu = model._posterior["u"].numpy()
+    xu = model._posterior["u"]
     x, z = points[:, :2], points[:, 2]
 
     def k(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -206,7 +206,7 @@ def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
     best, mean, _, _ = _collapsed_bound(data, kernel, cfg.jitter, _kernel_values(h))
     assert best > bound
     with torch.no_grad():
-        model.mean_module.weights.copy_(mean[1:, None])
+        model.mean_module.weights.copy_(torch.from_numpy(mean[1:, None]))
         model.mean_module.bias.fill_(float(mean[0]))
     profiled = model.autograd_bound(x, y, u)
     assert float(profiled.detach()) == pytest.approx(best, rel=1e-9)
