@@ -647,9 +647,9 @@ class SGPElevationMap:
         floor = background().submit(_bound_or_inf, data, c, default) if warm else None
         learned, steps, posterior = self._learn(data, start, iterations, curvature, floor)
         restarted = learned is None
-        if learned is None:
+        if learned is None:  # afresh from the data's values, with the last frame's curvature
             start = default
-            learned, more, posterior = self._learn(data, start, c.iterations, None)
+            learned, more, posterior = self._learn(data, start, c.iterations, curvature)
             steps += more
         h, fallback = learned, False
         if posterior is None:  # the learned values' own factors failed: fall back
