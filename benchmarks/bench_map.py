@@ -314,11 +314,13 @@ def step_beside(scans: list[Scan], rev: str, passes: int = 4) -> None:
                     for stage in STAGES:
                         times[k][stage].append(local_map.timings_s[stage])
     print(f"\nmap step beside {rev}, {passes} passes alternating frame by frame (median ms)")
-    print(f"{'code':<12}" + "".join(f"{s:>16}" for s in STAGES) + f"{'p95 total':>11}{'evals':>7}")
+    header = "".join(f"{s:>16}" for s in STAGES) + f"{'p95 total':>11}{'max':>7}{'evals':>7}"
+    print(f"{'code':<12}" + header)
     for k in codes:
         row = "".join(f"{np.median(times[k][s]) * 1e3:>16.1f}" for s in STAGES)
-        p95 = np.percentile(times[k]["total"], 95) * 1e3
-        print(f"{k:<12}{row}{p95:>11.1f}{np.mean(evaluations[k]):>7.2f}")
+        total_ms = np.array(times[k]["total"]) * 1e3
+        p95, top = np.percentile(total_ms, 95), total_ms.max()
+        print(f"{k:<12}{row}{p95:>11.1f}{top:>7.1f}{np.mean(evaluations[k]):>7.2f}")
     ratio = np.array(times[rev]["total"]) / np.array(times["this code"]["total"])
     print(f"per-frame total, {rev} over this code: median {np.median(ratio):.2f}x")
 
@@ -380,14 +382,15 @@ def main() -> None:
         recipe_rmse.append(elevation_rmse(lm, terrain, observed_cells(points, geometry)))
 
     print(f"\nper frame over {len(recipe_t)} warm frames, {size} points after preprocessing")
-    print(f"{'stage':<16}{'median ms':>10}{'p95 ms':>10}")
+    print(f"{'stage':<16}{'median ms':>10}{'p95 ms':>10}{'max ms':>10}")
     for s in STAGES:
-        print(
-            f"{s:<16}{np.median(times[s]) * 1e3:>10.1f}{np.percentile(times[s], 95) * 1e3:>10.1f}"
-        )
+        t_ms = np.array(times[s]) * 1e3
+        print(f"{s:<16}{np.median(t_ms):>10.1f}{np.percentile(t_ms, 95):>10.1f}{t_ms.max():>10.1f}")
     ours = float(np.median(times["total"]))
     theirs = float(np.median(recipe_t))
-    print(f"{'recipe total':<16}{theirs * 1e3:>10.1f}{np.percentile(recipe_t, 95) * 1e3:>10.1f}")
+    recipe_ms = np.array(recipe_t) * 1e3
+    print(f"{'recipe total':<16}{theirs * 1e3:>10.1f}{np.percentile(recipe_ms, 95):>10.1f}", end="")
+    print(f"{recipe_ms.max():>10.1f}")
     print(f"\nspeed-up (median total): {theirs / ours:.1f}x")
     print(f"RMSE over observed cells: gpnav {np.mean(rmse):.4f} m, ", end="")
     print(f"recipe {np.mean(recipe_rmse):.4f} m")

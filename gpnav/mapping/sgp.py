@@ -21,7 +21,7 @@ from the previous frame's values and the curvature its fit ended with (a 3 x 3 i
 recorded in the frame file), so a frame converges in a few evaluations (``bench_map.py
 --convergence``) and a resumed sequence fits exactly as an uninterrupted one.
 
-Prediction uses the same SGPR posterior in closed form (plain torch, float64), which is cheaper
+Prediction uses the same SGPR posterior in closed form (NumPy, float64), which is cheaper
 than GPyTorch's prediction path and also gives the analytic gradient of the mean::
 
     Kuu (m, m) = k(U, U) + jitter * s * I,   L = chol(Kuu)
@@ -193,14 +193,12 @@ def _profile_terms(
 
 
 def _frobenius(x: np.ndarray, y: np.ndarray) -> float:
-    """sum(x * y) of two matrices of the same layout, without the product's temporary."""
+    """sum(x * y) of two matrices, without the product's temporary where both share a layout."""
     if x.flags.f_contiguous and y.flags.f_contiguous:
-        x, y = x.T, y.T
-    return (
-        float(np.vdot(x, y))
-        if x.flags.c_contiguous and y.flags.c_contiguous
-        else float(np.sum(x * y))
-    )
+        x, y = x.T, y.T  # C-ordered views of the same values
+    if x.flags.c_contiguous and y.flags.c_contiguous:
+        return float(np.vdot(x, y))
+    return float(np.sum(x * y))
 
 
 def _cholesky(a: np.ndarray) -> np.ndarray:
@@ -372,8 +370,7 @@ def _posterior(
 ) -> dict[str, np.ndarray] | None:
     """The SGPR posterior (see the module docstring) from the bound's factors L = chol Kuu,
     LB = chol B, c = LB^-1 A r / sn and B^-1; None where it is not finite."""
-    lb_t_inv_c = blas.dtrsm(1.0, lb, c[:, None], lower=1, trans_a=1)
-    w = _solve_lower(lu, lb_t_inv_c, transpose=True)[:, 0]
+    w = _solve_lower(lu, _solve_lower(lb, c[:, None], transpose=True), transpose=True)[:, 0]
     if not np.all(np.isfinite(w)):
         return None
     # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1,
