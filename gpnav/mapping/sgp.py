@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields
@@ -242,6 +242,9 @@ class _FitData:
         return cls(x, y, u, np.hstack(columns), _sq_dist(u, u), _sq_dist(x, u).T)
 
 
+_Factors = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # L, LB, c, B^-1
+
+
 class _Bound(NamedTuple):
     """What ``_collapsed_bound`` gives: F (nats), the mean's coefficients, dF/d(kernel values)
     and the posterior's factors (L, LB, c = LB^-1 A r / sn, B^-1) where the gradient was asked."""
@@ -249,23 +252,24 @@ class _Bound(NamedTuple):
     value: float
     mean: np.ndarray
     gradient: np.ndarray | None
-    factors: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
+    factors: _Factors | None
 
 
-def _collapsed_bound(
+def _bound_on_demand(
     data: _FitData,
     kernel: str,
     jitter: float,
     kernel_values: tuple[float, float, float, float | None],
     mean: np.ndarray | None = None,
-    gradient: bool = False,
-) -> _Bound:
+) -> tuple[float, np.ndarray, Callable[[], tuple[np.ndarray, _Factors]]]:
     """Titsias' collapsed bound F (nats; see ``SGPRModel.collapsed_bound``) at the kernel values
     (length-scale, output scale, noise, RQ alpha or None) and the mean's coefficients ``mean``
     (k,), or at the best ones for those values when None: the mean enters F only through
     log N(y | H mean, S), S = Qff + sn^2 I, so its optimum is the generalised least-squares fit
-    (H^T S^-1 H)^-1 H^T S^-1 y, exact, from the same factors. With ``gradient``, also
-    dF/d(l, s, sn^2[, alpha]) and the factors the posterior is made of (``_posterior``).
+    (H^T S^-1 H)^-1 H^T S^-1 y, exact, from the same factors. Returns F, the mean's
+    coefficients and a function that gives dF/d(l, s, sn^2[, alpha]) and the factors the
+    posterior is made of (``_posterior``) from the same factors: a line search's rejected
+    steps need only F, which is about half the cost.
 
     The gradient is in closed form; with the mean at its optimum it is also the gradient of the
     profiled bound (envelope theorem). With K = Kuu, P = Kuf, M = sn^2 K + P P^T,
@@ -321,48 +325,63 @@ def _collapsed_bound(
         + 0.5 * float(c @ c)
         - 0.5 * (n * s - sn2 * a2) / sn2
     )
-    if not gradient:
-        return _Bound(bound, mean, None, None)
-    b_inv, info = lapack.dpotri(lb, lower=1)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"B^-1 failed (LAPACK info {info})")
-    b_inv = _symmetric(b_inv)
-    alpha = _solve_lower(lu, (b_inv @ ar)[:, None], transpose=True)[:, 0] / sn
-    s_inv_r = (residual - s * (alpha @ g_uf)) / sn2  # S^-1 r
-    # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, in g_uf's layout
-    x = np.eye(m) - b_inv
-    w = _solve_lower(lu, x, transpose=True)
-    w *= s / sn2
-    w_p = (a0.T @ w.T).T  # Fortran order, as g_uf and h_uf: their sums need no copies
-    # L^-T X L^-1 = L^-T (L^-T X)^T for the symmetric X = I - B^-1 - A A^T
-    half = _solve_lower(lu, x - aat, transpose=True)
-    g_k = _solve_lower(lu, half.T, transpose=True)
-    g_k *= 0.5
-    g_k -= 0.5 * np.outer(alpha, alpha)
 
-    def g_p_dot(other: np.ndarray) -> float:  # sum(dF/dP * other), other m x n
-        return _frobenius(w_p, other) + float(alpha @ (other @ s_inv_r))
+    def gradient() -> tuple[np.ndarray, _Factors]:  # dF/d(kernel values), the factors
+        b_inv, info = lapack.dpotri(lb, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"B^-1 failed (LAPACK info {info})")
+        b_inv = _symmetric(b_inv)
+        alpha = _solve_lower(lu, (b_inv @ ar)[:, None], transpose=True)[:, 0] / sn
+        s_inv_r = (residual - s * (alpha @ g_uf)) / sn2  # S^-1 r
+        # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, in g_uf's layout
+        x = np.eye(m) - b_inv
+        w = _solve_lower(lu, x, transpose=True)
+        w *= s / sn2
+        w_p = (a0.T @ w.T).T  # Fortran order, as g_uf and h_uf: their sums need no copies
+        # L^-T X L^-1 = L^-T (L^-T X)^T for the symmetric X = I - B^-1 - A A^T
+        half = _solve_lower(lu, x - aat, transpose=True)
+        g_k = _solve_lower(lu, half.T, transpose=True)
+        g_k *= 0.5
+        g_k -= 0.5 * np.outer(alpha, alpha)
 
-    d_noise = (
-        -0.5 * (n - m) / sn2
-        - 0.5 * float(np.trace(b_inv)) / sn2
-        + 0.5 * (rr - s * float((g_uf @ residual) @ alpha)) / sn2**2
-        - 0.5 * float(alpha @ kuu @ alpha) / sn2
-        + 0.5 * (n * s - sn2 * a2) / sn2**2
-    )
-    d_scale = -0.5 * n / sn2 + _frobenius(g_k, kuu) / s + g_p_dot(g_uf)
-    # dK/dl = s g'(d2) * (-2 d2 / l), the jitter does not depend on l
-    d_length = -2.0 * s / ell * (_frobenius(g_k, h_uu) + g_p_dot(h_uf))
-    grads = [d_length, d_scale, d_noise]
-    if kernel == "rq":
-        grads.append(
-            s
-            * (
-                _frobenius(g_k, _alpha_derivative(d_uu, g_uu, a_rq))
-                + g_p_dot(_alpha_derivative(d_uf, g_uf, a_rq))
-            )
+        def g_p_dot(other: np.ndarray) -> float:  # sum(dF/dP * other), other m x n
+            return _frobenius(w_p, other) + float(alpha @ (other @ s_inv_r))
+
+        d_noise = (
+            -0.5 * (n - m) / sn2
+            - 0.5 * float(np.trace(b_inv)) / sn2
+            + 0.5 * (rr - s * float((g_uf @ residual) @ alpha)) / sn2**2
+            - 0.5 * float(alpha @ kuu @ alpha) / sn2
+            + 0.5 * (n * s - sn2 * a2) / sn2**2
         )
-    return _Bound(bound, mean, np.array(grads), (lu, lb, c, b_inv))
+        d_scale = -0.5 * n / sn2 + _frobenius(g_k, kuu) / s + g_p_dot(g_uf)
+        # dK/dl = s g'(d2) * (-2 d2 / l), the jitter does not depend on l
+        d_length = -2.0 * s / ell * (_frobenius(g_k, h_uu) + g_p_dot(h_uf))
+        grads = [d_length, d_scale, d_noise]
+        if kernel == "rq":
+            grads.append(
+                s
+                * (
+                    _frobenius(g_k, _alpha_derivative(d_uu, g_uu, a_rq))
+                    + g_p_dot(_alpha_derivative(d_uf, g_uf, a_rq))
+                )
+            )
+        return np.array(grads), (lu, lb, c, b_inv)
+
+    return bound, mean, gradient
+
+
+def _collapsed_bound(
+    data: _FitData,
+    kernel: str,
+    jitter: float,
+    kernel_values: tuple[float, float, float, float | None],
+    mean: np.ndarray | None = None,
+    gradient: bool = False,
+) -> _Bound:
+    """``_bound_on_demand``'s bound, with ``gradient`` its gradient and factors too."""
+    value, mean, finish = _bound_on_demand(data, kernel, jitter, kernel_values, mean)
+    return _Bound(value, mean, *(finish() if gradient else (None, None)))
 
 
 def _posterior(
@@ -726,23 +745,38 @@ class SGPElevationMap:
         theta = np.clip(theta, lower, upper)
         evaluations = 0
 
-        def evaluate(t: np.ndarray) -> tuple[float, np.ndarray, _Bound | None]:
-            """-F / n, its gradient over the log values and the bound (None: not evaluable)."""
+        def evaluate(t: np.ndarray) -> tuple[float, Callable[[], tuple[np.ndarray, _Bound] | None]]:
+            """-F / n at the log values ``t`` (inf: not evaluable) and a function that completes
+            it with its gradient over them and the bound (None where that is not evaluable)."""
             nonlocal evaluations
             evaluations += 1
             values = np.exp(t)
             alpha = float(values[3]) if c.kernel == "rq" else None
             try:
-                result = _collapsed_bound(
-                    data, c.kernel, c.jitter, (*map(float, values[:3]), alpha), gradient=True
+                value, mean, finish = _bound_on_demand(
+                    data, c.kernel, c.jitter, (*map(float, values[:3]), alpha)
                 )
             except ValueError:  # a Cholesky that failed (LinAlgError)
-                return math.inf, np.zeros_like(t), None
-            if not (math.isfinite(result.value) and np.all(np.isfinite(result.gradient))):
-                return math.inf, np.zeros_like(t), None
-            return -result.value / n, -result.gradient * values / n, result
+                return math.inf, lambda: None
+            if not math.isfinite(value):
+                return math.inf, lambda: None
 
-        loss, grad, result = evaluate(theta)
+            def complete() -> tuple[np.ndarray, _Bound] | None:
+                try:
+                    gradient, factors = finish()
+                except ValueError:
+                    return None
+                if not np.all(np.isfinite(gradient)):
+                    return None
+                return -gradient * values / n, _Bound(value, mean, gradient, factors)
+
+            return -value / n, complete
+
+        loss, complete = evaluate(theta)
+        completed = complete()
+        if completed is None:  # the start's bound or its gradient cannot be evaluated
+            loss = math.inf
+        grad, result = completed or (np.zeros_like(theta), None)
         start_bound = -loss * n
 
         def below_floor(wait: bool) -> bool:
@@ -778,9 +812,13 @@ class SGPElevationMap:
             t = 1.0
             for _ in range(_LINE_SEARCH_STEPS):
                 candidate = np.clip(theta + t * step, lower, upper)
-                new_loss, new_grad, new_result = evaluate(candidate)
+                new_loss, complete = evaluate(candidate)
+                # the gradient only where the step is taken: a rejected step costs half
                 if new_loss <= loss + 1e-4 * float(grad @ (candidate - theta)):
-                    break
+                    completed = complete()
+                    if completed is not None:
+                        new_grad, new_result = completed
+                        break
                 t *= 0.5
             else:
                 break  # no decrease along the step: the values stand
