@@ -230,7 +230,7 @@ def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -
 def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
     """Bound + gradient per evaluation: closed form against autograd, at the frames' fitted
     hyperparameters, for 100 and 300 inducing points."""
-    from gpnav.mapping.sgp import SGPRModel, _collapsed_bound, _FitData, _kernel_values
+    from gpnav.mapping.sgp import _collapsed_bound, _FitData, _kernel_values, torch_threads
 
     print("\nbound + gradient, ms per evaluation (median): closed form / autograd")
     for inducing in (100, 300):
@@ -239,14 +239,14 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
         closed, auto = [], []
         for scan in scans:
             model.fit(preprocess(scan, cfg.preprocess, cfg.grid))
-            x, y, u = model._data
-            gp = SGPRModel(x, y, u, sgp)
-            gp.set_hyperparameters(model.hyperparameters)
-            data = _FitData.of(x, y, u, sgp.mean)
+            gp = model.gpytorch_model()  # its hyperparameters are the fit's
+            x, y, u = (torch.from_numpy(np.ascontiguousarray(v)) for v in model._data)
+            data = _FitData.of(*model._data, sgp.mean)
             values = _kernel_values(model.hyperparameters)
             for _ in range(repeats):
                 t0 = time.perf_counter()
-                _collapsed_bound(data, sgp.kernel, sgp.jitter, values, gradient=True)
+                with torch_threads(sgp.torch_threads):  # as the fit runs it
+                    _collapsed_bound(data, sgp.kernel, sgp.jitter, values)[2]()
                 closed.append(time.perf_counter() - t0)
                 gp.zero_grad()
                 t0 = time.perf_counter()

@@ -246,16 +246,17 @@ _Factors = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # L, LB, c, B^
 
 
 class _Bound(NamedTuple):
-    """What ``_collapsed_bound`` gives: F (nats), the mean's coefficients, dF/d(kernel values)
-    and the posterior's factors (L, LB, c = LB^-1 A r / sn, B^-1) where the gradient was asked."""
+    """One evaluation of ``_collapsed_bound`` with its gradient: F (nats), the mean's
+    coefficients, dF/d(kernel values) and the posterior's factors (L, LB, c = LB^-1 A r / sn,
+    B^-1)."""
 
     value: float
     mean: np.ndarray
-    gradient: np.ndarray | None
-    factors: _Factors | None
+    gradient: np.ndarray
+    factors: _Factors
 
 
-def _bound_on_demand(
+def _collapsed_bound(
     data: _FitData,
     kernel: str,
     jitter: float,
@@ -369,19 +370,6 @@ def _bound_on_demand(
         return np.array(grads), (lu, lb, c, b_inv)
 
     return bound, mean, gradient
-
-
-def _collapsed_bound(
-    data: _FitData,
-    kernel: str,
-    jitter: float,
-    kernel_values: tuple[float, float, float, float | None],
-    mean: np.ndarray | None = None,
-    gradient: bool = False,
-) -> _Bound:
-    """``_bound_on_demand``'s bound, with ``gradient`` its gradient and factors too."""
-    value, mean, finish = _bound_on_demand(data, kernel, jitter, kernel_values, mean)
-    return _Bound(value, mean, *(finish() if gradient else (None, None)))
 
 
 def _posterior(
@@ -753,7 +741,7 @@ class SGPElevationMap:
             values = np.exp(t)
             alpha = float(values[3]) if c.kernel == "rq" else None
             try:
-                value, mean, finish = _bound_on_demand(
+                value, mean, finish = _collapsed_bound(
                     data, c.kernel, c.jitter, (*map(float, values[:3]), alpha)
                 )
             except ValueError:  # a Cholesky that failed (LinAlgError)
@@ -873,10 +861,11 @@ class SGPElevationMap:
         c, mean = self.config, _mean_coefficients(h, self.config.mean)
         for jitter in (c.jitter, 1e-5, 1e-4, 1e-3):
             try:
-                bound = _collapsed_bound(data, c.kernel, jitter, _kernel_values(h), mean, True)
+                finish = _collapsed_bound(data, c.kernel, jitter, _kernel_values(h), mean)[2]
+                factors = finish()[1]
             except ValueError:  # a Cholesky that failed (LinAlgError)
                 continue
-            return _posterior(data.u, *bound.factors)
+            return _posterior(data.u, *factors)
         return None
 
     def predict(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

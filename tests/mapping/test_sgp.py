@@ -188,9 +188,8 @@ def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
     h = model.hyperparameters()
     data = _FitData.of(x, y, u, cfg.mean)
     given = _mean_coefficients(h, cfg.mean)
-    bound, _, grad, _ = _collapsed_bound(
-        data, kernel, cfg.jitter, _kernel_values(h), given, gradient=True
-    )
+    bound, _, finish = _collapsed_bound(data, kernel, cfg.jitter, _kernel_values(h), given)
+    grad = finish()[0]
     base = model.scaled.base_kernel
     modules = [(base, "lengthscale"), (model.scaled, "outputscale"), (model.likelihood, "noise")]
     if kernel == "rq":
@@ -203,7 +202,7 @@ def test_closed_form_bound_gradient_equals_autograd(kernel: str) -> None:
         value_by_raw = torch.autograd.grad(getattr(module, name).sum(), raw)[0]
         assert mine == pytest.approx(float(d_raw.sum() / value_by_raw.sum()), rel=1e-6, abs=1e-8)
 
-    best, mean, _, _ = _collapsed_bound(data, kernel, cfg.jitter, _kernel_values(h))
+    best, mean, _ = _collapsed_bound(data, kernel, cfg.jitter, _kernel_values(h))
     assert best > bound
     with torch.no_grad():
         model.mean_module.weights.copy_(torch.from_numpy(mean[1:, None]))
