@@ -240,7 +240,7 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
         for scan in scans:
             model.fit(preprocess(scan, cfg.preprocess, cfg.grid))
             gp = model.gpytorch_model()  # its hyperparameters are the fit's
-            x, y, u = (torch.from_numpy(np.ascontiguousarray(v)) for v in model._data)
+            x, y, u = gp.train_inputs[0], gp.train_targets, gp.covar_module.inducing_points
             data = _FitData.of(*model._data, sgp.mean)
             values = _kernel_values(model.hyperparameters)
             for _ in range(repeats):

@@ -91,7 +91,7 @@ def map_points(
     model = model if model is not None else SGPElevationMap(cfg.sgp)
     sgp, robot = cfg.sgp, cfg.robot
     t0 = time.perf_counter()
-    finite = int(np.isfinite(np.asarray(points, dtype=np.float64)).all(axis=1).sum())
+    finite = len(finite_rows(np.asarray(points, dtype=np.float64)))
     if finite < sgp.min_points:  # the standing start adds no evidence of the scan's own
         raise FitError(
             f"only {finite} finite points, at least {sgp.min_points} are needed to fit the map"

@@ -56,6 +56,7 @@ from threadpoolctl import ThreadpoolController
 
 from gpnav.config import SGPConfig
 from gpnav.errors import ConfigError, FitError
+from gpnav.ingest.scan import finite_rows
 from gpnav.mapping.background import background
 
 KERNELS = ("se", "matern32", "matern52", "rq")
@@ -627,8 +628,7 @@ class SGPElevationMap:
 
     def _fit(self, points: np.ndarray) -> Hyperparameters:
         c = self.config
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        pts = finite_rows(np.asarray(points, dtype=np.float64).reshape(-1, 3))
         if len(pts) < c.min_points:
             raise FitError(
                 f"only {len(pts)} finite points, at least {c.min_points} are needed to fit the map"
@@ -846,7 +846,7 @@ class SGPElevationMap:
         """The collapsed bound per point (nats) of the last fit's points at ``hyperparameters``
         (default: the fitted ones), to compare a fit with a converged one."""
         model = self.gpytorch_model()
-        x, y, u = (torch.from_numpy(np.ascontiguousarray(v)) for v in self._data)
+        x, y, u = model.train_inputs[0], model.train_targets, model.covar_module.inducing_points
         with torch.no_grad(), torch_threads(self.config.torch_threads):
             model.set_hyperparameters(hyperparameters or self.hyperparameters)
             value = float(model.collapsed_bound(x, y, u)) / len(y)
