@@ -9,6 +9,7 @@ over the set's scans as the test pools them: the mean of the per-scan RMSEs), th
 split into the blind disc (r < 3 m) and beyond it (the shadows of crests).
 
     python benchmarks/bench_unobserved.py [--terrain-seeds 0 1 2 5] [--scan-seeds 11 3]
+        [--config FILE]   (e.g. sgp: {truncation_spreads: 0} for the cells only lowered)
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import argparse
 
 import numpy as np
 
-from gpnav.config import GpnavConfig, merge
+from gpnav.config import GpnavConfig, load_config, merge
 from gpnav.evaluation.accuracy import true_elevation
 from gpnav.evaluation.map_accuracy import binned_mean, frame_accuracy, scan_set
 from gpnav.ingest.preprocess import preprocess
@@ -50,8 +51,10 @@ def main() -> None:
     parser.add_argument("--terrain-seeds", type=int, nargs="+", default=[0, 1, 2, 5])
     parser.add_argument("--scan-seeds", type=int, nargs="+", default=[11, 3])
     parser.add_argument("--scans", type=int, default=3)
+    parser.add_argument("--config", default="", help="YAML or TOML configuration")
     args = parser.parse_args()
-    cfg = merge(GpnavConfig(), {"robot": {"sensor_height_m": 0.8}})  # as the held-out scans
+    base = load_config(args.config) if args.config else GpnavConfig()
+    cfg = merge(base, {"robot": {"sensor_height_m": 0.8}})  # as the held-out scans
     print(
         f"{'set':<22}{'GP m':>7}{'nearest':>9}{'ratio':>7}{'bias m':>8}{'cover':>7}"
         f"   blind disc: ratio, bias   beyond: ratio, bias"

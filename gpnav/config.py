@@ -107,6 +107,15 @@ class SGPConfig:
     # GP's variance alone (measured in benchmarks/RESULTS.md: 2-sigma coverage of unobserved
     # cells 0.47-0.57 -> 0.87-0.97 on ridged and DEM-like scans).
     extrapolation_slope_factor: float = 1.0
+    # Unobserved cells under a sight line (the ground there lies below the lowest ray that
+    # passed over it): the height's predictive distribution, its mean lowered to the bound, is
+    # truncated at the bound, with its sigma at most this many times the spread of the heights
+    # the scan saw about the GP's mean (gpnav.mapping.fusion.below_sight_lines); 0: only lowered.
+    truncation_spreads: float = 2.0
+    # Unobserved cells that no ray passed over (every ray of their direction met something in
+    # front): their expected height (the elevation layer, not the surface the traversability
+    # features see) no higher than the highest of those returns (gpnav.mapping.fusion).
+    cap_behind_returns: bool = True
     # Standing start: the wheels stand on the ground, so the wheel-contact plane under the
     # footprint (robot.sensor_height_m below the sensor, along the robot's up axis) enters the
     # fit as points of this height sigma (rough ground under the tyres); the LiDAR's blind disc
@@ -369,6 +378,7 @@ LIMITS: dict[str, Limit] = {
     "sgp.torch_threads": _nonneg(256),
     "sgp.point_sigma_m": _pos(100.0),
     "sgp.extrapolation_slope_factor": _nonneg(100.0),
+    "sgp.truncation_spreads": _nonneg(100.0),
     "sgp.contact_sigma_m": _pos(100.0),
     "sgp.contact_spacing_m": Limit(0.01, 10.0),
     "robot.length_m": _pos(100.0),

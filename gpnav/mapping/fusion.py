@@ -131,3 +131,56 @@ def extrapolation_variance(
         )
         rim_slope = np.maximum(rim_slope, slope[rows, cols])
     return (factor * rim_slope * distance * geometry.resolution_m) ** 2
+
+
+def below_sight_lines(
+    elevation_m: np.ndarray,
+    bound_m: np.ndarray,
+    unobserved: np.ndarray,
+    ceiling_m: np.ndarray | None = None,
+) -> np.ndarray:
+    """H x W, m: the elevation with its ``unobserved`` cells lowered to what the scan's rays say.
+
+    Under a sight line (``bound_m`` finite) the ground cannot stand above the ray that passed
+    over it: the GP's height is lowered to the bound. Where no ray passed over a cell,
+    ``ceiling_m`` (when given) is the top of what stopped every ray of its direction, and the
+    height is lowered to that: nothing bounds such ground, but the GP's mean plane would carry
+    the rise of a face the scan saw on beyond it without limit (ground that does rise on hides
+    behind a face steeper than the highest beam). Without a ceiling this is the likeliest
+    surface under the sight lines, the mode of each cell's height below its bound: the surface
+    the traversability features are computed on (``gpnav.mapping.pipeline``). The ceiling is a
+    belief, not a bound, and goes into the expected heights (the elevation layer) only: on a
+    slope steeper than the highest beam it would stand a false step in the robot's way.
+    """
+    limit = bound_m if ceiling_m is None else np.where(np.isnan(bound_m), ceiling_m, bound_m)
+    with np.errstate(invalid="ignore"):
+        under = unobserved & (elevation_m > limit)
+    return np.where(under, limit, elevation_m)
+
+
+def truncated_mean(
+    lowered_m: np.ndarray,
+    variance_m2: np.ndarray,
+    bound_m: np.ndarray,
+    missed: np.ndarray,
+    max_sigma_m: float,
+) -> np.ndarray:
+    """H x W, m: the expected height of each cell the scan ``missed`` (no return there) under a
+    sight line, given that its ground lies below the bound U.
+
+    A cell's height is N(mu, s^2), mu the height ``below_sight_lines`` lowered to U; below U its
+    mean is mu - s phi(a) / Phi(a), a = (U - mu) / s. What a scan misses is what lies lower: on
+    ridged and DEM-like scans the errors of mu on these cells, in units of the map's sigma, have
+    the truncated normal's mean and spread (benchmarks/RESULTS.md). s is the map's sigma but at
+    most ``max_sigma_m``: the extrapolation term of the variance grows with distance without
+    limit, the ground does not. Other cells keep ``lowered_m``. The variance is left as it is,
+    a conservative band (the truncated one is narrower).
+    """
+    from scipy.special import ndtr
+
+    expected = np.array(lowered_m, dtype=np.float64)
+    cells = missed & np.isfinite(bound_m)
+    sigma = np.maximum(np.minimum(np.sqrt(variance_m2[cells]), max_sigma_m), 1e-9)
+    a = (bound_m[cells] - expected[cells]) / sigma  # >= 0, so Phi(a) >= 1/2
+    expected[cells] -= sigma * np.exp(-0.5 * a * a) / (np.sqrt(2.0 * np.pi) * ndtr(a))
+    return expected

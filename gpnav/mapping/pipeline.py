@@ -28,10 +28,12 @@ from gpnav.grid import GridGeometry
 from gpnav.ingest.scan import Scan, finite_rows
 from gpnav.mapping.background import background
 from gpnav.mapping.fusion import (
+    below_sight_lines,
     cell_statistics,
     contact_points,
     extrapolation_variance,
     fuse_cells,
+    truncated_mean,
 )
 from gpnav.mapping.local_map import LocalMap
 from gpnav.mapping.memory import PointMemory
@@ -65,7 +67,7 @@ def map_points(
     stamp_ns: int = 0,
     frame_index: int = 0,
     pose: np.ndarray | None = None,
-    sight_line_bounds: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
+    sight_line_bounds: Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
     known_drops: np.ndarray | None = None,
     viewed: np.ndarray | None = None,
 ) -> LocalMap:
@@ -77,11 +79,12 @@ def map_points(
     ``sgp.fuse_cells`` each cell's points are fused with the GP's prediction
     (``gpnav.mapping.fusion``); the variance layer is the predictive variance of the cell's
     height. ``sight_line_bounds``, called once the surface is drawn (``map_scan`` computes
-    them on another thread during the fit), gives the sight-line bound (H x W, m, NaN where
-    unknown) of ``gpnav.traversability.negative_obstacles`` and the height at which each
-    cell's bounding ray ended: unobserved cells are lowered to the bound, and those that lie a
-    step below the nearest observed ground, in a hole no beam reached or in the shadow of an
-    edge are untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W
+    them on another thread during the fit), gives the sight lines of
+    ``gpnav.traversability.negative_obstacles`` (H x W, m: the bound, NaN where unknown; the
+    height at which each cell's bounding ray ended; the top of what hides a cell no ray passed
+    over): unobserved cells are taken below them (``fusion.below_sight_lines``), and those that
+    lie a step below the nearest observed ground, in a hole no beam reached or in the shadow of
+    an edge are untraversable (layer ``negative_obstacle``), as are the ``known_drops`` (H x W
     bool, from the last scans) that this scan does not observe. With ``viewed`` (H x W bool: the
     cells an earlier scan, whose points these include, would have seen) the unobserved cells of
     the blind disc there that no point lies near are unseen ground (layer ``unseen``,
@@ -137,8 +140,9 @@ def map_points(
     slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
     bound_m = landing_m = None
+    surface = expected = elevation
     if sight_line_bounds is not None:
-        bound_m, landing_m = sight_line_bounds()
+        bound_m, landing_m, ceiling_m = sight_line_bounds()
         t2 = time.perf_counter()
     drop = np.zeros(shape, dtype=bool)
     roll = pitch = 0.0
@@ -156,15 +160,24 @@ def map_points(
             float(np.hypot(roll, pitch)),
             landing_m,
         )
-        with np.errstate(invalid="ignore"):
-            lower = ~observed & (elevation > bound_m)
-        elevation = np.where(lower, bound_m, elevation)
+        surface = below_sight_lines(elevation, bound_m, ~observed)
+        expected = surface
+        if sgp.cap_behind_returns:
+            expected = below_sight_lines(surface, bound_m, ~observed, ceiling_m)
+        if sgp.truncation_spreads > 0:
+            plane = hyper.mean_m + hyper.mean_dzdx * xs + hyper.mean_dzdy * ys
+            spread_m = float(np.sqrt(np.mean((elevation - plane)[seen] ** 2))) if seen.any() else 0
+            # beyond the range preprocessing keeps, a cell without points may hold returns
+            kept = np.hypot(xs, ys) <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5
+            expected = truncated_mean(
+                expected, variance, bound_m, ~observed & kept, sgp.truncation_spreads * spread_m
+            )
     if known_drops is not None:
         drop |= known_drops & ~observed
     unseen = np.zeros(shape, dtype=bool)
     if viewed is not None and viewed.any() and cfg.preprocess.unseen_gap_m > 0:
         gap_m = cfg.preprocess.unseen_gap_m
-        unseen = unseen_ground(elevation, observed, geometry, cfg.lidar, roll, pitch, gap_m, viewed)
+        unseen = unseen_ground(surface, observed, geometry, cfg.lidar, roll, pitch, gap_m, viewed)
     reach = drop
     if drop.any():  # a robot within half its diagonal (and a cell) of the edge has a wheel over
         reach_m = 0.5 * np.hypot(robot.length_m, robot.width_m) + geometry.resolution_m
@@ -175,8 +188,9 @@ def map_points(
         # planner's footprint check (a wider margin would leave a robot no room in its own disc)
         reach = reach | ndimage.binary_dilation(unseen, structure=np.ones((3, 3), dtype=bool))
     layers = traversability_layers(
-        elevation, slope, variance, geometry.resolution_m, cfg.robot, negative_obstacle=reach
+        surface, slope, variance, geometry.resolution_m, cfg.robot, negative_obstacle=reach
     )
+    layers["elevation"] = expected  # each cell's expected height; the features: the likeliest
     layers["drop"] = drop.astype(np.float64)  # before the widening: what the memory keeps
     layers["unseen"] = unseen.astype(np.float64)
     t3 = time.perf_counter()
@@ -219,7 +233,7 @@ def map_scan(
     if cfg.preprocess.negative_obstacles:
         pending = background().submit(scan_sight_lines, scan, cfg)
 
-    def wait_for_sight_lines() -> tuple[np.ndarray, np.ndarray]:
+    def wait_for_sight_lines() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         nonlocal waited_s
         started = time.perf_counter()
         result = pending.result()
@@ -258,10 +272,10 @@ def map_scan(
     return local_map
 
 
-def scan_sight_lines(scan: Scan, cfg: GpnavConfig) -> tuple[np.ndarray, np.ndarray]:
+def scan_sight_lines(scan: Scan, cfg: GpnavConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The sight lines (``gpnav.traversability.negative_obstacles.sight_lines``: the bound,
-    H x W, and where each cell's bounding ray ended) of one scan's returns and missing beams,
-    levelled as ``preprocess`` levels them."""
+    H x W, where each cell's bounding ray ended, and the top of what hides a cell no ray passed
+    over) of one scan's returns and missing beams, levelled as ``preprocess`` levels them."""
     from gpnav.grid import levelling_rotation
 
     raw = finite_rows(np.asarray(scan.points, dtype=np.float64))

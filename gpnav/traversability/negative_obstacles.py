@@ -6,15 +6,16 @@ passed over lies *below* the ray there. So each cell gets an upper bound on its 
     U(c) = r_c * min over rays of its azimuth sector reaching beyond r_c of (z_hit / r_hit),
 
 from the returns (z_hit, r_hit: levelled height and horizontal range of the hit) and from the
-beams that returned nothing (they went at least ``no_return_range_m`` without meeting ground:
-a virtual hit there, along the beam). The bound is what a far wall seen lower than the near rim,
-a return from below the surface, or a missing ground return all say. A cell that holds no point,
-and whose bound lies more than ``robot.step_crit_m`` below the ground seen nearest to it, is a
-drop the robot cannot see the bottom of: a negative obstacle, never traversable. So is one
+beams that returned nothing, downward or upward (they went at least ``no_return_range_m``
+without meeting ground: a virtual hit there, along the beam; an upward one bounds the ground
+beyond a crest that stands above the sensor). The bound is what a far wall seen lower than the
+near rim, a return from below the surface, or a missing ground return all say. A cell that holds
+no point, and whose bound lies more than ``robot.step_crit_m`` below the ground seen nearest to
+it, is a drop the robot cannot see the bottom of: a negative obstacle, never traversable. So is one
 whose bounding ray came down more than that below the ground seen nearest (``_drop_shadow``:
 the ray went over an edge), and a hole no beam reached, with the margin its gap may hide.
-Elsewhere an unobserved cell's elevation is only lowered to the bound (the ground cannot stand
-above a ray that passed over it).
+Elsewhere an unobserved cell's height is taken below the bound (the ground cannot stand above
+a ray that passed over it): ``gpnav.mapping.fusion.below_sight_lines``.
 
 From 3-5 m a pit 2 m across shows little: its far wall a few decimetres below the rim, the rest
 unseen; closer, the strip behind its rim falls into the blind disc. A trial therefore looks
@@ -91,29 +92,38 @@ def sight_lines(
     geometry: GridGeometry,
     missing_directions: np.ndarray | None = None,
     no_return_range_m: float = 5.0,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """U (H x W, m): the highest the ground under each cell can be given the rays that passed
     over it, and the levelled height (H x W, m) at which the ray that sets U ended: its return,
     or its virtual hit for a missing beam (both NaN where no ray passed over). A ray that passed
     over a cell and came down far below the ground seen next to it went over a drop: what lies
-    under the cell is unseen.
+    under the cell is unseen. Third, where no ray passed over a cell (every ray of its
+    direction met something in front of it), the height (H x W, m) of the highest of those
+    returns: the top of what hides the cell (NaN elsewhere).
 
     ``levelled_points`` (n, 3) are every return of the scan, levelled and sensor-centred;
-    ``missing_directions`` (k, 3) the levelled directions of beams without a return.
+    ``missing_directions`` (k, 3) the levelled directions of beams without a return, downward
+    (into a pit) or upward (over a crest: ground beyond it stands below that beam too).
     """
     pts = np.asarray(levelled_points, dtype=np.float64)
+    real = pts[np.hypot(pts[:, 0], pts[:, 1]) > 1e-3]
     if missing_directions is not None and len(missing_directions):
         d = np.asarray(missing_directions, dtype=np.float64)
-        d = d[d[:, 2] < 0]
         horizontal = np.hypot(d[:, 0], d[:, 1])
         d = d[horizontal > 1e-6]
+        up = d[:, 2] >= 0
+        if up.any():  # of a sector's upward beams only the lowest can set a bound
+            u = d[up]
+            order = np.lexsort((u[:, 2], _sector(u[:, 0], u[:, 1])))
+            first = np.unique(_sector(u[order, 0], u[order, 1]), return_index=True)[1]
+            d = np.concatenate([d[~up], u[order[first]]])
         virtual = d * (no_return_range_m / np.hypot(d[:, 0], d[:, 1]))[:, None]
         pts = np.concatenate([pts, virtual])
     r = np.hypot(pts[:, 0], pts[:, 1])
     pts, r = pts[r > 1e-3], r[r > 1e-3]
     bound = np.full(geometry.shape, np.nan)
     if len(pts) == 0:
-        return bound, bound.copy()
+        return bound, bound.copy(), bound.copy()
     sector = _sector(pts[:, 0], pts[:, 1])
     tangent = pts[:, 2] / r
     # Sorted by sector, then by range from far to near, a running minimum of the tangent gives,
@@ -135,9 +145,13 @@ def sight_lines(
     ok = idx >= 0
     idx_safe = np.maximum(idx, 0)
     ok &= sector[idx_safe] == sc
+    top = np.full(SECTORS, -np.inf)  # the highest return of each sector
+    np.maximum.at(top, _sector(real[:, 0], real[:, 1]), real[:, 2])
+    ceiling = np.where(~ok & np.isfinite(top[sc]), top[sc], np.nan)
     return (
         np.where(ok, rc * running[idx_safe], np.nan),
         np.where(ok, running_key.imag[idx_safe], np.nan),
+        ceiling,
     )
 
 

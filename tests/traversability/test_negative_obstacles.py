@@ -147,3 +147,38 @@ def test_the_blind_disc_of_unseen_ground_follows_the_tilt() -> None:
     assert 2.0 <= level <= 2.8 and abs(reach(0.0, -1.0) - level) <= 0.2
     assert reach(-0.1, 1.0) > level + 0.8
     assert reach(-0.1, -1.0) < level - 0.3
+
+
+def _behind_a_ridge(height_m: float) -> tuple[tuple[np.ndarray, ...], np.ndarray, np.ndarray]:
+    """Sight lines of one scan 0.6 m above flat ground with a ridge ``height_m`` high across
+    x 2.0..2.6 ahead, the true ground of the local map's cells and the cells behind it."""
+    g = GridGeometry.centred(30, 30, 0.05)
+    xs, ys = g.cell_centres()
+    ridge = (xs >= 2.0) & (xs <= 2.6)
+    terrain = Terrain(np.where(ridge, height_m, np.where(xs > 2.6, -0.5, 0.0)), g, "ridge")
+    cfg = GpnavConfig()
+    lines = scan_sight_lines(Lidar().scan_at(terrain, 0.0, 0.0, 0.6), cfg)
+    cx, cy = grid_geometry(cfg).cell_centres()
+    truth = np.where((cx >= 2.0) & (cx <= 2.6), height_m, np.where(cx > 2.6, -0.5, 0.0)) - 0.6
+    behind = (cx >= 3.0) & (np.hypot(cx, cy) <= 4.8) & (np.abs(cy) <= 1.0)
+    return lines, truth, behind
+
+
+def test_beams_that_went_over_a_ridge_bound_the_ground_behind_it() -> None:
+    """A ridge 0.3 m above the sensor stops the lower beams; the upward beams above it returned
+    nothing and so passed over the ground behind it: it stands below them."""
+    (bound, _, ceiling), truth, behind = _behind_a_ridge(0.9)
+    assert behind.sum() > 50
+    assert np.isfinite(bound[behind]).all()
+    assert np.all(bound[behind] >= truth[behind])
+    assert np.isnan(ceiling[behind]).all()  # bounded cells have no ceiling
+
+
+def test_behind_a_wall_that_stops_every_beam_the_ceiling_is_its_top() -> None:
+    """A wall 6 m high 2 m ahead stops all 16 beams: nothing bounds the ground behind it, and
+    the highest return of each direction (the top of what hides it) is the ceiling there."""
+    (bound, _, ceiling), _, behind = _behind_a_ridge(6.0)
+    assert np.isnan(bound[behind]).all()
+    assert np.isfinite(ceiling[behind]).all()
+    top = 2.0 * np.tan(np.deg2rad(15.0)) + 0.1  # the highest beam meets the wall's face here
+    assert np.all(np.abs(ceiling[behind] - top) <= 0.25)
