@@ -106,7 +106,7 @@ def sight_lines(
     (into a pit) or upward (over a crest: ground beyond it stands below that beam too).
     """
     pts = np.asarray(levelled_points, dtype=np.float64)
-    real = pts[np.hypot(pts[:, 0], pts[:, 1]) > 1e-3]
+    returns = len(pts)
     if missing_directions is not None and len(missing_directions):
         d = np.asarray(missing_directions, dtype=np.float64)
         horizontal = np.hypot(d[:, 0], d[:, 1])
@@ -120,7 +120,8 @@ def sight_lines(
         virtual = d * (no_return_range_m / np.hypot(d[:, 0], d[:, 1]))[:, None]
         pts = np.concatenate([pts, virtual])
     r = np.hypot(pts[:, 0], pts[:, 1])
-    pts, r = pts[r > 1e-3], r[r > 1e-3]
+    real = np.arange(len(pts)) < returns
+    pts, r, real = pts[r > 1e-3], r[r > 1e-3], real[r > 1e-3]
     bound = np.full(geometry.shape, np.nan)
     if len(pts) == 0:
         return bound, bound.copy(), bound.copy()
@@ -133,7 +134,8 @@ def sight_lines(
     r_top = float(r.max()) + 1.0
     keys = sector * r_top + (r_top - r)  # by sector, then from far to near
     order = np.argsort(keys, kind="stable")
-    sector, keys, tangent, z = sector[order], keys[order], tangent[order], pts[order, 2]
+    sector, keys, tangent, real = sector[order], keys[order], tangent[order], real[order]
+    z = pts[order, 2]
     spread = float(tangent.max() - tangent.min()) + 1.0
     running_key = np.minimum.accumulate((tangent - sector * spread) + 1j * z)
     running = running_key.real + sector * spread
@@ -146,7 +148,8 @@ def sight_lines(
     idx_safe = np.maximum(idx, 0)
     ok &= sector[idx_safe] == sc
     top = np.full(SECTORS, -np.inf)  # the highest return of each sector
-    np.maximum.at(top, _sector(real[:, 0], real[:, 1]), real[:, 2])
+    starts = np.flatnonzero(np.r_[True, sector[1:] != sector[:-1]])
+    top[sector[starts]] = np.maximum.reduceat(np.where(real, z, -np.inf), starts)
     ceiling = np.where(~ok & np.isfinite(top[sc]), top[sc], np.nan)
     return (
         np.where(ok, rc * running[idx_safe], np.nan),
