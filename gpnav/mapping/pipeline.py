@@ -168,7 +168,10 @@ def map_points(
             plane = hyper.mean_m + hyper.mean_dzdx * xs + hyper.mean_dzdy * ys
             spread_m = float(np.sqrt(np.mean((elevation - plane)[seen] ** 2))) if seen.any() else 0
             # beyond the range preprocessing keeps, a cell without points may hold returns
-            kept = np.hypot(xs, ys) <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5
+            reach = np.hypot(xs, ys)
+            if cfg.preprocess.range_3d:
+                reach = np.hypot(reach, surface)
+            kept = reach <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5
             expected = truncated_mean(
                 expected, variance, bound_m, ~observed & kept, sgp.truncation_spreads * spread_m
             )
