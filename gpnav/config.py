@@ -108,9 +108,10 @@ class SGPConfig:
     # cells 0.47-0.57 -> 0.87-0.97 on ridged and DEM-like scans).
     extrapolation_slope_factor: float = 1.0
     # Unobserved cells under a sight line (the ground there lies below the lowest ray that
-    # passed over it): the height's predictive distribution, its mean lowered to the bound, is
-    # truncated at the bound, with its sigma at most this many times the spread of the heights
-    # the scan saw about the GP's mean (gpnav.mapping.fusion.below_sight_lines); 0: only lowered.
+    # passed over it): the expected height (the elevation layer) is the mean of the height's
+    # predictive distribution, lowered to the bound, truncated at it, with its sigma at most
+    # this many times the spread of the heights the scan saw about the GP's mean
+    # (gpnav.mapping.fusion.truncated_mean); 0: only lowered.
     truncation_spreads: float = 2.0
     # Unobserved cells that no ray passed over (every ray of their direction met something in
     # front): their expected height (the elevation layer, not the surface the traversability

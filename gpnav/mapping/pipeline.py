@@ -193,7 +193,7 @@ def map_points(
     layers = traversability_layers(
         surface, slope, variance, geometry.resolution_m, cfg.robot, negative_obstacle=reach
     )
-    layers["elevation"] = expected  # each cell's expected height; the features: the likeliest
+    layers["elevation"] = expected  # the expected heights; the features saw the likeliest surface
     layers["drop"] = drop.astype(np.float64)  # before the widening: what the memory keeps
     layers["unseen"] = unseen.astype(np.float64)
     t3 = time.perf_counter()
