@@ -27,6 +27,12 @@ from gpnav.grid import levelling_rotation
 from gpnav.ingest.scan import Scan, finite_rows
 
 
+def sensor_range(x: np.ndarray, y: np.ndarray, z: np.ndarray, cfg: PreprocessConfig) -> np.ndarray:
+    """The distance (m) the range band measures of levelled, sensor-centred points: horizontal,
+    or 3D with ``range_3d``."""
+    return np.sqrt(x * x + y * y + z * z if cfg.range_3d else x * x + y * y)
+
+
 def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarray:
     """Levelled, cropped, down-sampled points (N, 3) float64, sensor-centred, metres.
 
@@ -36,8 +42,7 @@ def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarra
     if cfg.level and scan.has_attitude:
         points = points @ levelling_rotation(float(scan.roll), float(scan.pitch)).T
 
-    x, y, z = points.T
-    dist = np.sqrt(x * x + y * y + z * z if cfg.range_3d else x * x + y * y)
+    dist = sensor_range(points[:, 0], points[:, 1], points[:, 2], cfg)
     keep = (dist >= cfg.min_range_m) & (dist <= cfg.max_range_m)
     if cfg.crop_to_map:
         half_x = grid.width_m / 2 + cfg.margin_m

@@ -25,6 +25,7 @@ from gpnav.atomic import remove_temporaries, write_json
 from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import ConfigError, FitError, GpnavError, InputError
 from gpnav.grid import GridGeometry
+from gpnav.ingest.preprocess import sensor_range
 from gpnav.ingest.scan import Scan, finite_rows
 from gpnav.mapping.background import background
 from gpnav.mapping.fusion import (
@@ -165,13 +166,11 @@ def map_points(
         if sgp.cap_behind_returns:
             expected = below_sight_lines(surface, bound_m, ~observed, ceiling_m)
         if sgp.truncation_spreads > 0:
-            plane = hyper.mean_m + hyper.mean_dzdx * xs + hyper.mean_dzdy * ys
-            spread_m = float(np.sqrt(np.mean((elevation - plane)[seen] ** 2))) if seen.any() else 0
+            deviation = elevation - hyper.mean_at(xs, ys)
+            spread_m = float(np.sqrt(np.mean(deviation[seen] ** 2))) if seen.any() else 0.0
             # beyond the range preprocessing keeps, a cell without points may hold returns
-            reach = np.hypot(xs, ys)
-            if cfg.preprocess.range_3d:
-                reach = np.hypot(reach, surface)
-            kept = reach <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5
+            range_m = sensor_range(xs, ys, surface, cfg.preprocess)
+            kept = range_m <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5
             expected = truncated_mean(
                 expected, variance, bound_m, ~observed & kept, sgp.truncation_spreads * spread_m
             )

@@ -83,6 +83,10 @@ class Hyperparameters:
     def to_dict(self) -> dict[str, float]:
         return {k: v for k, v in asdict(self).items() if v is not None}
 
+    def mean_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        """The mean function m(p) = c + (dz/dx, dz/dy) . p at the points (x, y), m."""
+        return self.mean_m + x_m * self.mean_dzdx + y_m * self.mean_dzdy
+
 
 @contextmanager
 def torch_threads(count: int) -> Iterator[None]:
@@ -157,11 +161,6 @@ def _profile(kernel: str, d2: np.ndarray, alpha: float | None) -> tuple[np.ndarr
         base = 1.0 + d2 / (2.0 * alpha)
         return base ** (-alpha), -0.5 * base ** (-alpha - 1.0)
     raise ConfigError(f"sgp.kernel: unknown kernel {kernel!r} (known: {', '.join(KERNELS)})")
-
-
-def _mean_function(xy: np.ndarray, h: Hyperparameters) -> np.ndarray:
-    """m(p) = c + (dz/dx, dz/dy) . p for points (q, 2)."""
-    return h.mean_m + xy[:, 0] * h.mean_dzdx + xy[:, 1] * h.mean_dzdy
 
 
 def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -896,7 +895,7 @@ class SGPElevationMap:
                 d2 *= inv_l2
                 g, dg = _profile(kernel, d2, h.alpha)
                 gwu, dgwu = g @ wu, dg @ wu
-            means.append(_mean_function(xs, h) + s * gwu[:, 0])
+            means.append(h.mean_at(xs[:, 0], xs[:, 1]) + s * gwu[:, 0])
             quadratic = np.einsum("qm,qm->q", g @ p["c"], g)
             variances.append(np.maximum(s - (s * s) * quadratic, 0.0))
             # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2

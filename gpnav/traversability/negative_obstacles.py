@@ -114,14 +114,16 @@ def sight_lines(
         up = d[:, 2] >= 0
         if up.any():  # of a sector's upward beams only the lowest can set a bound
             u = d[up]
-            order = np.lexsort((u[:, 2], _sector(u[:, 0], u[:, 1])))
-            first = np.unique(_sector(u[order, 0], u[order, 1]), return_index=True)[1]
+            u_sector = _sector(u[:, 0], u[:, 1])
+            order = np.lexsort((u[:, 2], u_sector))
+            first = np.unique(u_sector[order], return_index=True)[1]
             d = np.concatenate([d[~up], u[order[first]]])
         virtual = d * (no_return_range_m / np.hypot(d[:, 0], d[:, 1]))[:, None]
         pts = np.concatenate([pts, virtual])
     r = np.hypot(pts[:, 0], pts[:, 1])
-    real = np.arange(len(pts)) < returns
-    pts, r, real = pts[r > 1e-3], r[r > 1e-3], real[r > 1e-3]
+    off_axis = r > 1e-3
+    real = (np.arange(len(pts)) < returns)[off_axis]  # returns, not virtual hits
+    pts, r = pts[off_axis], r[off_axis]
     bound = np.full(geometry.shape, np.nan)
     if len(pts) == 0:
         return bound, bound.copy(), bound.copy()
