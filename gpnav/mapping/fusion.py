@@ -133,6 +133,34 @@ def extrapolation_variance(
     return (factor * rim_slope * distance * geometry.resolution_m) ** 2
 
 
+def toward_seen_level(
+    elevation_m: np.ndarray,
+    unobserved: np.ndarray,
+    observed: np.ndarray,
+    level_m: float,
+    lengthscale_m: float,
+    resolution_m: float,
+) -> np.ndarray:
+    """H x W, m: the ``unobserved`` cells' heights no higher than the GP's, drawn toward the
+    level of the ground the scan saw (``level_m``) as the kernel's correlation with the nearest
+    ``observed`` cell fades.
+
+    Far from its data the GP reverts to its mean function, a plane fitted to all the points: it
+    carries the rise of the ground the scan saw on into the ground it did not see. Ground that
+    rose there would mostly have been seen (a beam would have met it); what a scan misses lies
+    lower, behind what it saw. So a cell at distance d from the nearest observed cell is taken
+    no higher than level + (mu - level) rho(d), rho = exp(-d^2 / (2 l^2)) the squared-exponential
+    correlation at the learned length-scale l (``benchmarks/RESULTS.md``: reverting both ways
+    was worse). A plane falling away from the sensor is left as it is.
+    """
+    from scipy import ndimage
+
+    distance_m = ndimage.distance_transform_edt(~observed) * resolution_m
+    rho = np.exp(-0.5 * (distance_m / max(lengthscale_m, 1e-9)) ** 2)
+    toward = level_m + (elevation_m - level_m) * rho
+    return np.where(unobserved, np.minimum(elevation_m, toward), elevation_m)
+
+
 def below_sight_lines(
     elevation_m: np.ndarray,
     bound_m: np.ndarray,

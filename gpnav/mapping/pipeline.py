@@ -34,6 +34,7 @@ from gpnav.mapping.fusion import (
     contact_points,
     extrapolation_variance,
     fuse_cells,
+    toward_seen_level,
     truncated_mean,
 )
 from gpnav.mapping.local_map import LocalMap
@@ -89,7 +90,10 @@ def map_points(
     bool, from the last scans) that this scan does not observe. With ``viewed`` (H x W bool: the
     cells an earlier scan, whose points these include, would have seen) the unobserved cells of
     the blind disc there that no point lies near are unseen ground (layer ``unseen``,
-    ``preprocess.unseen_gap_m``), untraversable with the drops. Stage times (s) are in
+    ``preprocess.unseen_gap_m``), untraversable with the drops. The elevation layer holds the
+    expected heights of the unobserved cells (``fusion.toward_seen_level``, then below the
+    sight lines and ``fusion.truncated_mean``); the features see the likeliest surface. Stage
+    times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
@@ -142,6 +146,11 @@ def map_points(
     t2 = time.perf_counter()
     bound_m = landing_m = None
     surface = expected = elevation
+    if sgp.toward_seen_level and seen.any():
+        level_m = float(np.mean(elevation[seen]))
+        expected = toward_seen_level(
+            elevation, ~observed, observed, level_m, hyper.lengthscale_m, geometry.resolution_m
+        )
     if sight_line_bounds is not None:
         bound_m, landing_m, ceiling_m = sight_line_bounds()
         t2 = time.perf_counter()
@@ -162,9 +171,9 @@ def map_points(
             landing_m,
         )
         surface = below_sight_lines(elevation, bound_m, ~observed)
-        expected = surface
-        if sgp.cap_behind_returns:
-            expected = below_sight_lines(surface, bound_m, ~observed, ceiling_m)
+        expected = below_sight_lines(
+            expected, bound_m, ~observed, ceiling_m if sgp.cap_behind_returns else None
+        )
         if sgp.truncation_spreads > 0:
             deviation = elevation - hyper.mean_at(xs, ys)
             spread_m = float(np.sqrt(np.mean(deviation[seen] ** 2))) if seen.any() else 0.0

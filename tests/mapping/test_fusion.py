@@ -1,10 +1,10 @@
-"""Unobserved cells under sight lines: lowered to the bound, their mean truncated at it."""
+"""Unobserved cells: lowered to the bound, truncated at it, drawn toward the seen level."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from gpnav.mapping.fusion import below_sight_lines, truncated_mean
+from gpnav.mapping.fusion import below_sight_lines, toward_seen_level, truncated_mean
 
 
 def _cells() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -57,3 +57,25 @@ def test_only_missed_cells_move_and_the_cap_limits_the_shift() -> None:
     # at a = 0 the shift is sigma sqrt(2 / pi), and a >= 0 on a lowered height
     assert np.all(surface[known] - capped[known] <= 0.3 * np.sqrt(2 / np.pi) + 1e-12)
     assert np.all(capped[known] >= free[known] - 1e-12)
+
+
+def test_unobserved_heights_fall_toward_the_seen_level_with_distance_and_never_rise() -> None:
+    # a plane rising 0.5 m per m from x = 0 (observed up to column 4, 0.2 m cells), level 0 m
+    resolution_m, lengthscale_m = 0.2, 0.6
+    x = np.arange(30) * resolution_m
+    elevation = np.broadcast_to(0.5 * x - 1.0, (5, 30)).copy()
+    observed = np.zeros(elevation.shape, dtype=bool)
+    observed[:, :5] = True
+    result = toward_seen_level(elevation, ~observed, observed, 0.0, lengthscale_m, resolution_m)
+    assert np.array_equal(result[:, :5], elevation[:, :5])
+    d = (np.arange(30) - 4).clip(0) * resolution_m
+    rho = np.exp(-0.5 * (d / lengthscale_m) ** 2)
+    expected = np.minimum(elevation[0], (elevation[0] - 0.0) * rho)
+    assert np.allclose(result[0], expected)
+    assert np.all(result <= elevation)
+    far = d > 3 * lengthscale_m
+    assert np.all(np.abs(result[0, far]) < 0.05)  # the level, where the kernel forgot the rim
+    # a plane that falls away below the level keeps its heights: ground the scan missed is lower
+    falling = -elevation
+    kept = toward_seen_level(falling, ~observed, observed, 0.0, lengthscale_m, resolution_m)
+    assert np.array_equal(kept[:, 5:][falling[:, 5:] < 0], falling[:, 5:][falling[:, 5:] < 0])
