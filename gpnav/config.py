@@ -117,11 +117,13 @@ class SGPConfig:
     # front): their expected height (the elevation layer, not the surface the traversability
     # features see) no higher than the highest of those returns (gpnav.mapping.fusion).
     cap_behind_returns: bool = True
-    # Unobserved cells: their expected height (the elevation layer) no higher than the GP's
-    # drawn toward the mean height of the ground the scan saw as the kernel's correlation with
-    # the nearest observed cell fades, not toward the GP's mean plane, which carries a rise on
-    # into ground the scan missed (gpnav.mapping.fusion.toward_seen_level).
-    toward_seen_level: bool = True
+    # Cells the scan missed (within the range its points are kept): their expected height (the
+    # elevation layer) no higher than the same GP's posterior mean about the best constant
+    # mean (gpnav.mapping.sgp.Prediction), nor below where their bounding ray landed: far from
+    # its points the learned plane carries the rise of the ground the scan saw on into ground
+    # it missed, which lies lower; where the points decide, the two agree
+    # (gpnav.mapping.fusion.below_level_mean).
+    below_level_mean: bool = True
     # Standing start: the wheels stand on the ground, so the wheel-contact plane under the
     # footprint (robot.sensor_height_m below the sensor, along the robot's up axis) enters the
     # fit as points of this height sigma (rough ground under the tyres); the LiDAR's blind disc

@@ -133,32 +133,29 @@ def extrapolation_variance(
     return (factor * rim_slope * distance * geometry.resolution_m) ** 2
 
 
-def toward_seen_level(
+def below_level_mean(
     elevation_m: np.ndarray,
-    unobserved: np.ndarray,
-    observed: np.ndarray,
-    level_m: float,
-    lengthscale_m: float,
-    resolution_m: float,
+    level_mean_m: np.ndarray,
+    missed: np.ndarray,
+    landing_m: np.ndarray | None = None,
 ) -> np.ndarray:
-    """H x W, m: the ``unobserved`` cells' heights no higher than the GP's, drawn toward the
-    level of the ground the scan saw (``level_m``) as the kernel's correlation with the nearest
-    ``observed`` cell fades.
+    """H x W, m: the heights of the cells the scan ``missed`` no higher than the GP's posterior
+    mean about a constant mean (``level_mean_m``, ``gpnav.mapping.sgp.Prediction``).
 
-    Far from its data the GP reverts to its mean function, a plane fitted to all the points: it
-    carries the rise of the ground the scan saw on into the ground it did not see. Ground that
-    rose there would mostly have been seen (a beam would have met it); what a scan misses lies
-    lower, behind what it saw. So a cell at distance d from the nearest observed cell is taken
-    no higher than level + (mu - level) rho(d), rho = exp(-d^2 / (2 l^2)) the squared-exponential
-    correlation at the learned length-scale l (``benchmarks/RESULTS.md``: reverting both ways
-    was worse). A plane falling away from the sensor is left as it is.
+    Far from its points the GP returns to its mean function; the learned plane carries the
+    rise of the ground the scan saw on into the ground it missed, while ground that rose there
+    would mostly have been seen: what a scan misses lies lower. Where the points decide, the
+    two posteriors agree. A cell is not taken below the ground its bounding ray landed on
+    (``landing_m``, H x W, NaN where no ray passed over it) where that lies lower than the GP's
+    height: up a slope between two rings that is the next ring's ground, and the cell is a gap
+    between ground seen on both sides.
     """
-    from scipy import ndimage
-
-    distance_m = ndimage.distance_transform_edt(~observed) * resolution_m
-    rho = np.exp(-0.5 * (distance_m / max(lengthscale_m, 1e-9)) ** 2)
-    toward = level_m + (elevation_m - level_m) * rho
-    return np.where(unobserved, np.minimum(elevation_m, toward), elevation_m)
+    expected = np.where(missed, np.minimum(elevation_m, level_mean_m), elevation_m)
+    if landing_m is not None:
+        with np.errstate(invalid="ignore"):
+            floor = np.where(np.isfinite(landing_m), np.minimum(elevation_m, landing_m), -np.inf)
+        expected = np.maximum(expected, floor)
+    return expected
 
 
 def below_sight_lines(

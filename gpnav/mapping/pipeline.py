@@ -29,12 +29,12 @@ from gpnav.ingest.preprocess import sensor_range
 from gpnav.ingest.scan import Scan, finite_rows
 from gpnav.mapping.background import background
 from gpnav.mapping.fusion import (
+    below_level_mean,
     below_sight_lines,
     cell_statistics,
     contact_points,
     extrapolation_variance,
     fuse_cells,
-    toward_seen_level,
     truncated_mean,
 )
 from gpnav.mapping.local_map import LocalMap
@@ -91,8 +91,9 @@ def map_points(
     cells an earlier scan, whose points these include, would have seen) the unobserved cells of
     the blind disc there that no point lies near are unseen ground (layer ``unseen``,
     ``preprocess.unseen_gap_m``), untraversable with the drops. The elevation layer holds the
-    expected heights of the unobserved cells (``fusion.toward_seen_level``, then below the
-    sight lines and ``fusion.truncated_mean``); the features see the likeliest surface. Stage
+    expected heights of the unobserved cells (no higher than the GP's posterior mean about a
+    constant mean, ``sgp.below_level_mean``, then below the sight lines and
+    ``fusion.truncated_mean``); the features see the likeliest surface. Stage
     times (s) are in
     ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
@@ -118,7 +119,9 @@ def map_points(
     t1 = time.perf_counter()
     geometry = grid_geometry(cfg)
     xs, ys = geometry.cell_centres()
-    mean, variance, gradient = model.predict(np.stack([xs.ravel(), ys.ravel()], axis=1))
+    mean, variance, gradient, level_mean = model.predict_all(
+        np.stack([xs.ravel(), ys.ravel()], axis=1)
+    )
     shape = geometry.shape
     elevation = mean.reshape(shape)
     variance = variance.reshape(shape) + hyper.noise_m2  # the height of a cell, not the latent f
@@ -145,12 +148,6 @@ def map_points(
     slope = slope_from_gradient(gradient)
     t2 = time.perf_counter()
     bound_m = landing_m = None
-    surface = expected = elevation
-    if sgp.toward_seen_level and seen.any():
-        level_m = float(np.mean(elevation[seen]))
-        expected = toward_seen_level(
-            elevation, ~observed, observed, level_m, hyper.lengthscale_m, geometry.resolution_m
-        )
     if sight_line_bounds is not None:
         bound_m, landing_m, ceiling_m = sight_line_bounds()
         t2 = time.perf_counter()
@@ -158,6 +155,7 @@ def map_points(
     roll = pitch = 0.0
     if pose is not None and np.all(np.isfinite(pose[3:5])):
         roll, pitch = float(pose[3]), float(pose[4])
+    surface = elevation
     if bound_m is not None:
         drop = negative_obstacles(
             elevation,
@@ -171,17 +169,22 @@ def map_points(
             landing_m,
         )
         surface = below_sight_lines(elevation, bound_m, ~observed)
+    # the cells the scan missed: beyond the range preprocessing keeps, a cell without points
+    # may hold returns
+    range_m = sensor_range(xs, ys, surface, cfg.preprocess)
+    missed = ~observed & (range_m <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5)
+    expected = elevation
+    if sgp.below_level_mean:
+        expected = below_level_mean(elevation, level_mean.reshape(shape), missed, landing_m)
+    if bound_m is not None:
         expected = below_sight_lines(
             expected, bound_m, ~observed, ceiling_m if sgp.cap_behind_returns else None
         )
         if sgp.truncation_spreads > 0:
             deviation = elevation - hyper.mean_at(xs, ys)
             spread_m = float(np.sqrt(np.mean(deviation[seen] ** 2))) if seen.any() else 0.0
-            # beyond the range preprocessing keeps, a cell without points may hold returns
-            range_m = sensor_range(xs, ys, surface, cfg.preprocess)
-            kept = range_m <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5
             expected = truncated_mean(
-                expected, variance, bound_m, ~observed & kept, sgp.truncation_spreads * spread_m
+                expected, variance, bound_m, missed, sgp.truncation_spreads * spread_m
             )
     if known_drops is not None:
         drop |= known_drops & ~observed

@@ -34,6 +34,9 @@ than GPyTorch's prediction path and also gives the analytic gradient of the mean
 
 This is GPyTorch's SGPR predictive distribution (with its default diagonal correction); far
 from every point the variance returns to the prior s, which is what the uncertainty mask needs.
+Beside the mean, the same posterior about the best constant mean c0 (the GLS fit of a constant
+at the same kernel values), c0 + k(X*, U) w0 with w0 from z - c0 as w is from z - m(X)
+(``Prediction.level_mean``): far from the points it returns to c0, not to the plane.
 """
 
 from __future__ import annotations
@@ -86,6 +89,18 @@ class Hyperparameters:
     def mean_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         """The mean function m(p) = c + (dz/dx, dz/dy) . p at the points (x, y), m."""
         return self.mean_m + x_m * self.mean_dzdx + y_m * self.mean_dzdy
+
+
+class Prediction(NamedTuple):
+    """The posterior at q points: mean (m), latent variance (m^2), mean gradient (q, 2), and the
+    mean of the same posterior about the best constant mean instead of the learned plane (m:
+    the two agree where the data decide, and far from every point this one returns to the
+    level of the ground, the other to the plane)."""
+
+    mean: np.ndarray
+    variance: np.ndarray
+    gradient: np.ndarray
+    level_mean: np.ndarray
 
 
 @contextmanager
@@ -242,13 +257,14 @@ class _FitData:
         return cls(x, y, u, np.hstack(columns), _sq_dist(u, u), _sq_dist(x, u).T)
 
 
-_Factors = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # L, LB, c, B^-1
+# L, LB, c, B^-1, and c and the level of the constant mean fitted at the same kernel values
+_Factors = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]
 
 
 class _Bound(NamedTuple):
     """One evaluation of ``_collapsed_bound`` with its gradient: F (nats), the mean's
     coefficients, dF/d(kernel values) and the posterior's factors (L, LB, c = LB^-1 A r / sn,
-    B^-1)."""
+    B^-1; c and the level of the best constant mean, ``_posterior``)."""
 
     value: float
     mean: np.ndarray
@@ -367,24 +383,38 @@ def _collapsed_bound(
                     + g_p_dot(_alpha_derivative(d_uf, g_uf, a_rq))
                 )
             )
-        return np.array(grads), (lu, lb, c, b_inv)
+        # the best constant mean at these kernel values (the design's first column is 1)
+        gram_11 = (n - float(cv[:, 0] @ cv[:, 0])) / sn2
+        level = (float(y.sum()) - float(cv[:, 0] @ cv[:, k])) / sn2 / gram_11
+        c_level = (cv[:, k] - level * cv[:, 0]) / sn
+        return np.array(grads), (lu, lb, c, b_inv, c_level, level)
 
     return bound, mean, gradient
 
 
 def _posterior(
-    u: np.ndarray, lu: np.ndarray, lb: np.ndarray, c: np.ndarray, b_inv: np.ndarray
+    u: np.ndarray,
+    lu: np.ndarray,
+    lb: np.ndarray,
+    c: np.ndarray,
+    b_inv: np.ndarray,
+    c_level: np.ndarray,
+    level: float,
 ) -> dict[str, np.ndarray] | None:
     """The SGPR posterior (see the module docstring) from the bound's factors L = chol Kuu,
-    LB = chol B, c = LB^-1 A r / sn and B^-1; None where it is not finite."""
-    w = _solve_lower(lu, _solve_lower(lb, c[:, None], transpose=True), transpose=True)[:, 0]
-    if not np.all(np.isfinite(w)):
+    LB = chol B, c = LB^-1 A r / sn and B^-1; None where it is not finite. Beside it, the
+    weights ``w_level`` of the same posterior about the best constant mean, ``level`` (m, the
+    generalised least-squares fit of a constant at the same kernel values; ``c_level`` its
+    LB^-1 A r / sn)."""
+    both = np.column_stack([c, c_level])
+    w, w_level = _solve_lower(lu, _solve_lower(lb, both, transpose=True), transpose=True).T
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(w_level)) and math.isfinite(level)):
         return None
     # var = s - diag(Ksu C Kus) with C = Kuu^-1 - L^-T B^-1 L^-1 = L^-T (I - B^-1) L^-1,
     # by two triangular solves: L^-T (L^-T X)^T for the symmetric X
     half = _solve_lower(lu, np.eye(len(u)) - b_inv, transpose=True)
     cov = _solve_lower(lu, half.T, transpose=True)
-    return {"u": u, "c": 0.5 * (cov + cov.T), "w": w}
+    return {"u": u, "c": 0.5 * (cov + cov.T), "w": w, "w_level": w_level, "level": np.array(level)}
 
 
 def _quasi_newton_step(
@@ -869,19 +899,24 @@ class SGPElevationMap:
 
     def predict(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Posterior mean (q,) m, latent variance (q,) m^2 and mean gradient (q, 2) at ``xy``."""
+        return self.predict_all(xy)[:3]
+
+    def predict_all(self, xy: np.ndarray) -> Prediction:
+        """``predict``'s three arrays and the posterior mean about the best constant mean."""
         with torch_threads(self.config.torch_threads):
             return self._predict(xy)
 
-    def _predict(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _predict(self, xy: np.ndarray) -> Prediction:
         if self._posterior is None or self.hyperparameters is None:
             raise FitError("the elevation model has not been fitted")
         h, p = self.hyperparameters, self._posterior
         kernel, s, inv_l2 = self.config.kernel, h.outputscale_m2, 1.0 / h.lengthscale_m**2
         xq = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        # sums over the inducing points as matrix-vector products: w, and w times u's x and y
-        wu = np.column_stack([p["w"], p["w"][:, None] * p["u"]])
+        # sums over the inducing points as matrix-vector products: w, w times u's x and y, and
+        # the weights about the constant mean
+        wu = np.column_stack([p["w"], p["w"][:, None] * p["u"], p["w_level"]])
         mean_gradient = np.array([h.mean_dzdx, h.mean_dzdy])
-        means, variances, grads = [], [], []
+        means, variances, grads, level_means = [], [], [], []
         rows = max(64, _PREDICT_ELEMENTS // len(p["u"]))  # 1.4x one block of 2500 x 100
         for start in range(0, max(len(xq), 1), rows):
             xs = xq[start : start + rows]
@@ -890,14 +925,20 @@ class SGPElevationMap:
                 d2 *= -0.5 * inv_l2
                 g = _exp(d2)
                 gwu = g @ wu
-                dgwu = -0.5 * gwu
+                dgwu = -0.5 * gwu[:, :3]
             else:
                 d2 *= inv_l2
                 g, dg = _profile(kernel, d2, h.alpha)
-                gwu, dgwu = g @ wu, dg @ wu
+                gwu, dgwu = g @ wu, dg @ wu[:, :3]
             means.append(h.mean_at(xs[:, 0], xs[:, 1]) + s * gwu[:, 0])
+            level_means.append(float(p["level"]) + s * gwu[:, 3])
             quadratic = np.einsum("qm,qm->q", g @ p["c"], g)
             variances.append(np.maximum(s - (s * s) * quadratic, 0.0))
             # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
             grads.append((2.0 * s * inv_l2) * (xs * dgwu[:, :1] - dgwu[:, 1:]) + mean_gradient)
-        return np.concatenate(means), np.concatenate(variances), np.concatenate(grads)
+        return Prediction(
+            np.concatenate(means),
+            np.concatenate(variances),
+            np.concatenate(grads),
+            np.concatenate(level_means),
+        )

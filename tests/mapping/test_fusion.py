@@ -1,10 +1,10 @@
-"""Unobserved cells: lowered to the bound, truncated at it, drawn toward the seen level."""
+"""Unobserved cells: below the level mean, lowered to the bound, their mean truncated at it."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from gpnav.mapping.fusion import below_sight_lines, toward_seen_level, truncated_mean
+from gpnav.mapping.fusion import below_level_mean, below_sight_lines, truncated_mean
 
 
 def _cells() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -59,23 +59,20 @@ def test_only_missed_cells_move_and_the_cap_limits_the_shift() -> None:
     assert np.all(capped[known] >= free[known] - 1e-12)
 
 
-def test_unobserved_heights_fall_toward_the_seen_level_with_distance_and_never_rise() -> None:
-    # a plane rising 0.5 m per m from x = 0 (observed up to column 4, 0.2 m cells), level 0 m
-    resolution_m, lengthscale_m = 0.2, 0.6
-    x = np.arange(30) * resolution_m
-    elevation = np.broadcast_to(0.5 * x - 1.0, (5, 30)).copy()
-    observed = np.zeros(elevation.shape, dtype=bool)
-    observed[:, :5] = True
-    result = toward_seen_level(elevation, ~observed, observed, 0.0, lengthscale_m, resolution_m)
-    assert np.array_equal(result[:, :5], elevation[:, :5])
-    d = (np.arange(30) - 4).clip(0) * resolution_m
-    rho = np.exp(-0.5 * (d / lengthscale_m) ** 2)
-    expected = np.minimum(elevation[0], (elevation[0] - 0.0) * rho)
-    assert np.allclose(result[0], expected)
-    assert np.all(result <= elevation)
-    far = d > 3 * lengthscale_m
-    assert np.all(np.abs(result[0, far]) < 0.05)  # the level, where the kernel forgot the rim
-    # a plane that falls away below the level keeps its heights: ground the scan missed is lower
-    falling = -elevation
-    kept = toward_seen_level(falling, ~observed, observed, 0.0, lengthscale_m, resolution_m)
-    assert np.array_equal(kept[:, 5:][falling[:, 5:] < 0], falling[:, 5:][falling[:, 5:] < 0])
+def test_missed_cells_go_no_higher_than_the_level_mean_nor_below_where_their_ray_landed() -> None:
+    elevation = np.linspace(-1.0, 1.0, 12).reshape(3, 4)
+    level_mean = np.zeros((3, 4))
+    missed = np.ones((3, 4), dtype=bool)
+    missed[0] = False  # observed, or beyond the range the points are kept: left alone
+    landing = np.full((3, 4), np.nan)
+    landing[2, :2] = [0.2, 2.0]  # rays that landed on ground seen just beyond
+    result = below_level_mean(elevation, level_mean, missed, landing)
+    assert np.array_equal(result[0], elevation[0])
+    assert np.array_equal(result[1], np.minimum(elevation[1], 0.0))
+    assert result[2, 0] == 0.2  # not below the landing, which lies below the GP's height
+    assert result[2, 1] == elevation[2, 1]  # ground seen above the GP's height: kept
+    assert np.array_equal(result[2, 2:], np.minimum(elevation[2, 2:], 0.0))
+    assert np.array_equal(
+        below_level_mean(elevation, level_mean, missed),
+        np.where(missed, np.minimum(elevation, 0.0), elevation),
+    )

@@ -75,8 +75,8 @@ def test_unobserved_cells_are_covered(kind: str) -> None:
 
 @pytest.mark.parametrize("kind", ["ridged", "dem"])
 def test_unobserved_cells_within_0_7_of_the_nearest_fill(kind: str) -> None:
-    # 0.44 / 0.48 here; 0.77 / 0.73 with the cells only lowered to their sight-line bounds
-    # (sgp.truncation_spreads 0, cap_behind_returns and toward_seen_level off);
+    # 0.44 / 0.49 here; 0.77 / 0.73 with the cells only lowered to their sight-line bounds
+    # (sgp.truncation_spreads 0, cap_behind_returns and below_level_mean off);
     # benchmarks/bench_unobserved.py runs the protocol over other terrain and scan seeds
     rows = _accuracy(kind)
     assert _mean(rows, "gp_unobserved_m") <= 0.7 * _mean(rows, "nearest_unobserved_m")

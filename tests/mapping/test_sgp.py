@@ -240,3 +240,33 @@ def test_fallback_posterior_is_the_fits_own(kernel: str) -> None:
     fallback = model._closed_form(_FitData.of(x, y, u, model.config.mean), model.hyperparameters)
     for key in ("w", "c"):
         np.testing.assert_allclose(fallback[key], model._posterior[key], rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("kernel", ["se", "matern52"])
+def test_level_mean_is_the_posterior_about_the_best_constant_mean(kernel: str) -> None:
+    points = _bumpy_points()
+    points[:, 2] += 0.3 * points[:, 0]  # a plane the learned mean follows
+    model = SGPElevationMap(_config(kernel, iterations=2))
+    h = model.fit(points)
+    query = np.random.default_rng(3).uniform(-12.0, 12.0, size=(300, 2))
+    prediction = model.predict_all(query)
+    level = float(model._posterior["level"])
+    # GPyTorch's own posterior with the plane flattened to that constant
+    flat = dataclasses.replace(h, mean_m=level, mean_dzdx=0.0, mean_dzdy=0.0)
+    gp = model.gpytorch_model()
+    gp.set_hyperparameters(flat)
+    gp.eval()
+    with torch.no_grad(), gpytorch.settings.sgpr_diagonal_correction(False):
+        reference = gp(torch.from_numpy(query)).mean.numpy()
+    np.testing.assert_allclose(prediction.level_mean, reference, atol=1e-3)
+    # the level is the best constant: the collapsed bound is lower on either side of it
+    best = model.bound(flat)
+    for step in (-0.05, 0.05):
+        assert model.bound(dataclasses.replace(flat, mean_m=level + step)) < best
+    # where the points decide the two means agree; far beyond them one returns to the level
+    inside = np.abs(query).max(axis=1) < 3.5
+    outside = np.abs(query).min(axis=1) > 10.0
+    assert np.abs(prediction.level_mean - prediction.mean)[inside].max() < 0.05
+    assert np.abs(prediction.level_mean[outside] - level).max() < 0.05
+    assert np.abs(prediction.mean[outside] - level).min() > 1.0
+    np.testing.assert_array_equal(model.predict(query)[0], prediction.mean)
