@@ -93,9 +93,8 @@ def map_points(
     ``preprocess.unseen_gap_m``), untraversable with the drops. The elevation layer holds the
     expected heights of the unobserved cells (no higher than the GP's posterior mean about a
     constant mean, ``sgp.below_level_mean``, then below the sight lines and
-    ``fusion.truncated_mean``); the features see the likeliest surface. Stage
-    times (s) are in
-    ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
+    ``fusion.truncated_mean``); the features see the likeliest surface. Stage times (s) are
+    in ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
     model = model if model is not None else SGPElevationMap(cfg.sgp)
     sgp, robot = cfg.sgp, cfg.robot
