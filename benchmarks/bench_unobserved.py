@@ -59,7 +59,7 @@ def main() -> None:
         f"{'set':<22}{'GP m':>7}{'nearest':>9}{'ratio':>7}{'bias m':>8}{'cover':>7}"
         f"   blind disc: ratio, bias   beyond: ratio, bias"
     )
-    ratios = []
+    ratios, covers = [], []
     for kind, make in (("ridged", ridged_terrain), ("dem-like", dem_like_terrain)):
         for terrain_seed in args.terrain_seeds:
             terrain = make(seed=terrain_seed)
@@ -83,12 +83,18 @@ def main() -> None:
                     split.append(f"{rmse_gp / rmse_nn:5.2f}, {np.mean(e_gp):+.2f}")
                 bias = np.mean(np.concatenate([e for e, _ in regions["disc"] + regions["beyond"]]))
                 cover = np.mean([r.coverage_unobserved for r in rows])
+                covers.append(cover)
                 name = f"{kind}-{terrain_seed} scans {scan_seed}"
                 print(
-                    f"{name:<22}{gp:>7.3f}{nearest:>9.3f}{gp / nearest:>7.2f}{bias:>+8.2f}"
-                    f"{cover:>7.2f}   {split[0]:>22}   {split[1]:>13}"
+                    f"{name:<22}{gp:>7.3f}{nearest:>9.3f}{gp / nearest:>7.3f}{bias:>+8.2f}"
+                    f"{cover:>7.3f}   {split[0]:>22}   {split[1]:>13}"
                 )
-    print(f"ratio: median {np.median(ratios):.2f}, worst {np.max(ratios):.2f} over {len(ratios)}")
+    ratios, covers = np.array(ratios), np.array(covers)
+    print(
+        f"ratio: median {np.median(ratios):.2f}, worst {np.max(ratios):.2f}, at most 0.7 on"
+        f" {np.sum(ratios <= 0.7)} of {len(ratios)}; 2-sigma coverage: {covers.min():.3f}-"
+        f"{covers.max():.3f}, 0.9-0.98 on {np.sum((covers >= 0.9) & (covers <= 0.98))}"
+    )
 
 
 if __name__ == "__main__":

@@ -124,6 +124,13 @@ class SGPConfig:
     # it missed, which lies lower; where the points decide, the two agree
     # (gpnav.mapping.fusion.below_level_mean).
     below_level_mean: bool = True
+    # Cells the scan missed: the output scale a scan with few points near the robot learns
+    # (on a knob or a crest, the ground falls away below the beams) is learned from little.
+    # Their variance is scaled by the output scale shrunk towards the roughness of the whole
+    # scan (the variance of its returns within roughness_range_m, binned to 0.5 m, about their
+    # plane) with this weight in points (gpnav.mapping.fusion.hidden_variance_scale); 0 off.
+    roughness_prior_points: float = 150.0
+    roughness_range_m: float = 12.0
     # Standing start: the wheels stand on the ground, so the wheel-contact plane under the
     # footprint (robot.sensor_height_m below the sensor, along the robot's up axis) enters the
     # fit as points of this height sigma (rough ground under the tyres); the LiDAR's blind disc
@@ -387,6 +394,8 @@ LIMITS: dict[str, Limit] = {
     "sgp.point_sigma_m": _pos(100.0),
     "sgp.extrapolation_slope_factor": _nonneg(100.0),
     "sgp.truncation_spreads": _nonneg(100.0),
+    "sgp.roughness_prior_points": _nonneg(1e9),
+    "sgp.roughness_range_m": _pos(1e4),
     "sgp.contact_sigma_m": _pos(100.0),
     "sgp.contact_spacing_m": Limit(0.01, 10.0),
     "robot.length_m": _pos(100.0),

@@ -133,6 +133,45 @@ def extrapolation_variance(
     return (factor * rim_slope * distance * geometry.resolution_m) ** 2
 
 
+def ground_roughness_m2(
+    levelled_points: np.ndarray, range_m: float, min_range_m: float = 0.0, cell_m: float = 0.5
+) -> float | None:
+    """m^2: the variance about their best plane of the mean heights of the ``cell_m`` cells
+    that hold a return within ``range_m`` (horizontal, sensor-centred, beyond ``min_range_m``)
+    of ``levelled_points`` (n, 3); binned so dense near rings weigh as much ground as far
+    ones. None with fewer than 10 cells."""
+    pts = np.asarray(levelled_points, dtype=np.float64)
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    pts = pts[(r <= range_m) & (r > min_range_m)]
+    side = int(np.ceil(2.0 * range_m / cell_m)) + 1
+    ij = np.clip(np.floor((pts[:, :2] + range_m) / cell_m).astype(np.int64), 0, side - 1)
+    key = ij[:, 0] * side + ij[:, 1]
+    count = np.bincount(key, minlength=side * side)
+    held = count > 0
+    if held.sum() < 10:
+        return None
+    n = count[held]
+    x, y, z = (np.bincount(key, pts[:, k], minlength=side * side)[held] / n for k in range(3))
+    design = np.stack([x, y, np.ones_like(x)], axis=1)
+    coef = np.linalg.lstsq(design, z, rcond=None)[0]
+    return float(np.mean((z - design @ coef) ** 2))
+
+
+def hidden_variance_scale(
+    outputscale_m2: float, roughness_m2: float | None, points: int, prior_points: float
+) -> float:
+    """The factor (>= 1) on the variance of the cells a scan missed: the fitted output scale
+    shrunk towards the scan's ``roughness_m2`` (``ground_roughness_m2``), as a prior worth
+    ``prior_points`` against the fit's ``points``, over the fitted one. A scan that saw little
+    ground near the robot (on a knob, the ground falls away below every beam) learns its
+    output scale from a handful of points and calls what it missed certain; one that saw much
+    keeps its own. Only a rougher scan raises the variance."""
+    if roughness_m2 is None or prior_points <= 0 or outputscale_m2 <= 0:
+        return 1.0
+    ratio = max(1.0, roughness_m2 / outputscale_m2)
+    return (points + prior_points * ratio) / (points + prior_points)
+
+
 def below_level_mean(
     elevation_m: np.ndarray,
     level_mean_m: np.ndarray,

@@ -35,6 +35,8 @@ from gpnav.mapping.fusion import (
     contact_points,
     extrapolation_variance,
     fuse_cells,
+    ground_roughness_m2,
+    hidden_variance_scale,
     truncated_mean,
 )
 from gpnav.mapping.local_map import LocalMap
@@ -52,6 +54,7 @@ from gpnav.traversability.negative_obstacles import (
     unseen_ground,
 )
 
+SightLines = tuple[np.ndarray, np.ndarray, np.ndarray]  # bound, landing, ceiling (H x W, m)
 STAGES = ("preprocess", "fit", "predict", "traversability", "total")
 
 
@@ -69,9 +72,10 @@ def map_points(
     stamp_ns: int = 0,
     frame_index: int = 0,
     pose: np.ndarray | None = None,
-    sight_line_bounds: Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
+    sight_line_bounds: Callable[[], SightLines] | None = None,
     known_drops: np.ndarray | None = None,
     viewed: np.ndarray | None = None,
+    roughness_m2: Callable[[], float | None] | None = None,
 ) -> LocalMap:
     """The local map of levelled, cropped points (n, 3), m: fit, predict, traversability.
 
@@ -90,9 +94,12 @@ def map_points(
     bool, from the last scans) that this scan does not observe. With ``viewed`` (H x W bool: the
     cells an earlier scan, whose points these include, would have seen) the unobserved cells of
     the blind disc there that no point lies near are unseen ground (layer ``unseen``,
-    ``preprocess.unseen_gap_m``), untraversable with the drops. The elevation layer holds the
-    expected heights of the unobserved cells (no higher than the GP's posterior mean about a
-    constant mean, ``sgp.below_level_mean``, then below the sight lines and
+    ``preprocess.unseen_gap_m``), untraversable with the drops. ``roughness_m2``, called
+    likewise, gives the roughness of the ground the whole scan saw (``scan_roughness_m2``):
+    the variance of the cells the scan missed is scaled by the output scale shrunk towards it
+    (``sgp.roughness_prior_points``, ``fusion.hidden_variance_scale``). The elevation layer
+    holds the expected heights of the unobserved cells (no higher than the GP's posterior mean
+    about a constant mean, ``sgp.below_level_mean``, then below the sight lines and
     ``fusion.truncated_mean``); the features see the likeliest surface. Stage times (s) are
     in ``LocalMap.timings_s``. Raises ``FitError`` when the frame cannot be fitted.
     """
@@ -172,6 +179,12 @@ def map_points(
     # may hold returns
     range_m = sensor_range(xs, ys, surface, cfg.preprocess)
     missed = ~observed & (range_m <= cfg.preprocess.max_range_m - geometry.resolution_m / 2**0.5)
+    scale = 1.0  # the output scale shrunk towards the scan's roughness, over the fitted one
+    if roughness_m2 is not None and sgp.roughness_prior_points > 0:
+        scale = hidden_variance_scale(
+            hyper.outputscale_m2, roughness_m2(), len(points), sgp.roughness_prior_points
+        )
+        variance = np.where(missed, variance * scale, variance)
     expected = elevation
     if sgp.below_level_mean:
         expected = below_level_mean(elevation, level_mean.reshape(shape), missed, landing_m)
@@ -182,6 +195,7 @@ def map_points(
         if sgp.truncation_spreads > 0:
             deviation = elevation - hyper.mean_at(xs, ys)
             spread_m = float(np.sqrt(np.mean(deviation[seen] ** 2))) if seen.any() else 0.0
+            spread_m *= np.sqrt(scale)  # the spread seen is the output scale's twin
             expected = truncated_mean(
                 expected, variance, bound_m, missed, sgp.truncation_spreads * spread_m
             )
@@ -240,17 +254,24 @@ def map_scan(
 
     t0 = time.perf_counter()
     waited_s = 0.0
-    # the sight lines need only the raw scan: they run beside preprocessing and the fit,
-    # which takes a map step's time down by about them
-    pending = None
-    if cfg.preprocess.negative_obstacles:
-        pending = background().submit(scan_sight_lines, scan, cfg)
+    # the sight lines and the scan's roughness need only the raw scan: they run beside
+    # preprocessing and the fit, which takes a map step's time down by about them
+    lines_wanted = cfg.preprocess.negative_obstacles
+    roughness_wanted = cfg.sgp.roughness_prior_points > 0
 
-    def wait_for_sight_lines() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def raw_scan_evidence() -> tuple[SightLines | None, float | None]:
+        lines = scan_sight_lines(scan, cfg) if lines_wanted else None
+        return lines, scan_roughness_m2(scan, cfg) if roughness_wanted else None
+
+    pending = None
+    if lines_wanted or roughness_wanted:
+        pending = background().submit(raw_scan_evidence)
+
+    def wait_for_evidence() -> tuple[SightLines | None, float | None]:
         nonlocal waited_s
         started = time.perf_counter()
         result = pending.result()
-        waited_s = time.perf_counter() - started
+        waited_s += time.perf_counter() - started
         return result
 
     points = preprocess(scan, cfg.preprocess, cfg.grid)
@@ -275,7 +296,8 @@ def map_scan(
         pose=scan.pose,
         known_drops=known,
         viewed=viewed,
-        sight_line_bounds=wait_for_sight_lines if pending is not None else None,
+        sight_line_bounds=(lambda: wait_for_evidence()[0]) if lines_wanted else None,
+        roughness_m2=(lambda: wait_for_evidence()[1]) if roughness_wanted else None,
     )
     if memory is not None and scan.pose is not None:
         # the drops themselves, not their widening: widened again next frame, they would grow
@@ -285,19 +307,40 @@ def map_scan(
     return local_map
 
 
-def scan_sight_lines(scan: Scan, cfg: GpnavConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The sight lines (``gpnav.traversability.negative_obstacles.sight_lines``: the bound,
-    H x W, where each cell's bounding ray ended, and the top of what hides a cell no ray passed
-    over) of one scan's returns and missing beams, levelled as ``preprocess`` levels them."""
+def _levelling(scan: Scan, cfg: GpnavConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The scan's finite returns (n, 3) and the rotation that levels them as ``preprocess``
+    does."""
     from gpnav.grid import levelling_rotation
 
     raw = finite_rows(np.asarray(scan.points, dtype=np.float64))
     rotation = np.eye(3)
     if cfg.preprocess.level and scan.has_attitude:
         rotation = levelling_rotation(float(scan.roll), float(scan.pitch))
+    return raw, rotation
+
+
+def scan_sight_lines(scan: Scan, cfg: GpnavConfig) -> SightLines:
+    """The sight lines (``gpnav.traversability.negative_obstacles.sight_lines``: the bound,
+    H x W, where each cell's bounding ray ended, and the top of what hides a cell no ray passed
+    over) of one scan's returns and missing beams, levelled as ``preprocess`` levels them."""
+    raw, rotation = _levelling(scan, cfg)
     missing = missing_beam_directions(raw, cfg.lidar) @ rotation.T
     return sight_lines(
         raw @ rotation.T, grid_geometry(cfg), missing, cfg.preprocess.no_return_range_m
+    )
+
+
+_ROUGHNESS_POINTS = 8192  # returns enough for 0.5 m cells out to 12 m (every k-th of a scan)
+
+
+def scan_roughness_m2(scan: Scan, cfg: GpnavConfig) -> float | None:
+    """The roughness of the ground the whole scan saw (``fusion.ground_roughness_m2`` of its
+    levelled returns within ``sgp.roughness_range_m``), beyond the range its points are kept;
+    from every k-th return, at most ``_ROUGHNESS_POINTS`` (a VLP-16 scan: every 3rd or 4th)."""
+    raw, rotation = _levelling(scan, cfg)
+    raw = raw[:: max(1, len(raw) // _ROUGHNESS_POINTS)]
+    return ground_roughness_m2(
+        raw @ rotation.T, cfg.sgp.roughness_range_m, cfg.preprocess.min_range_m
     )
 
 

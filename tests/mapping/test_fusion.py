@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from gpnav.mapping.fusion import below_level_mean, below_sight_lines, truncated_mean
+from gpnav.mapping.fusion import (
+    below_level_mean,
+    below_sight_lines,
+    ground_roughness_m2,
+    hidden_variance_scale,
+    truncated_mean,
+)
 
 
 def _cells() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -76,3 +82,33 @@ def test_missed_cells_go_no_higher_than_the_level_mean_nor_below_where_their_ray
         below_level_mean(elevation, level_mean, missed),
         np.where(missed, np.minimum(elevation, 0.0), elevation),
     )
+
+
+def _ring_scan(heights, rng: np.random.Generator, n: int = 20000) -> np.ndarray:
+    """Points out to 12 m, ten times denser within 3 m than beyond, on ``heights(x, y)``."""
+    r = np.concatenate([rng.uniform(0.7, 3.0, n), rng.uniform(3.0, 12.0, n // 10)])
+    a = rng.uniform(-np.pi, np.pi, len(r))
+    x, y = r * np.cos(a), r * np.sin(a)
+    return np.stack([x, y, heights(x, y)], axis=1)
+
+
+def test_ground_roughness_is_the_variance_about_the_plane_of_the_binned_ground() -> None:
+    rng = np.random.default_rng(0)
+    plane = _ring_scan(lambda x, y: 0.3 * x - 0.1 * y - 0.8, rng)
+    assert ground_roughness_m2(plane, 12.0) < 1e-3
+    # waves of 0.5 m amplitude (variance 0.125 m^2) on the same plane, 4 m long: binned to
+    # 0.5 m cells, the dense near points count as much ground as the sparse far ones
+    waves = _ring_scan(lambda x, y: 0.3 * x - 0.1 * y - 0.8 + 0.5 * np.sin(x * np.pi / 2), rng)
+    assert 0.10 < ground_roughness_m2(waves, 12.0) < 0.15
+    assert ground_roughness_m2(waves[:5], 12.0) is None  # too few cells to say
+
+
+def test_the_variance_scale_shrinks_the_output_scale_towards_the_roughness() -> None:
+    # a fit of few points takes the roughness nearly whole, one of many keeps its own
+    few = hidden_variance_scale(0.02, 0.2, points=10, prior_points=150.0)
+    many = hidden_variance_scale(0.02, 0.2, points=10_000, prior_points=150.0)
+    assert 9.0 < few < 10.0
+    assert 1.0 < many < 1.2
+    assert hidden_variance_scale(0.2, 0.02, points=10, prior_points=150.0) == 1.0  # smoother
+    assert hidden_variance_scale(0.02, None, points=10, prior_points=150.0) == 1.0
+    assert hidden_variance_scale(0.02, 0.2, points=10, prior_points=0.0) == 1.0

@@ -39,12 +39,15 @@ CFG = merge(GpnavConfig(), {"robot": {"sensor_height_m": 0.8}})  # as the held-o
 
 
 @cache
-def _accuracy(kind: str) -> list[FrameAccuracy]:
-    terrain = {"ridged": ridged_terrain, "dem": dem_like_terrain}[kind](seed=5)
-    model = SGPElevationMap(CFG.sgp)
+def _accuracy(
+    kind: str, terrain_seed: int = 5, scan_seed: int = 11, sgp: tuple = ()
+) -> list[FrameAccuracy]:
+    cfg = merge(CFG, {"sgp": dict(sgp)}) if sgp else CFG
+    terrain = {"ridged": ridged_terrain, "dem": dem_like_terrain}[kind](seed=terrain_seed)
+    model = SGPElevationMap(cfg.sgp)
     rows = []
-    for scan in scan_set(terrain, 3, seed=11, sensor_height_m=0.8):
-        local_map = map_scan(scan, CFG, model)
+    for scan in scan_set(terrain, 3, seed=scan_seed, sensor_height_m=0.8):
+        local_map = map_scan(scan, cfg, model)
         points = preprocess(scan, CFG.preprocess, CFG.grid)
         rows.append(frame_accuracy(local_map, points, terrain))
     return rows
@@ -73,9 +76,22 @@ def test_unobserved_cells_are_covered(kind: str) -> None:
     assert _mean(_accuracy(kind), "coverage_unobserved") >= 0.9
 
 
+@pytest.mark.parametrize(("kind", "terrain_seed", "scan_seed"), [("dem", 2, 3), ("ridged", 3, 7)])
+def test_unobserved_cells_are_covered_where_a_scan_saw_little_ground(
+    kind: str, terrain_seed: int, scan_seed: int
+) -> None:
+    """Sets with a robot on a knob or a ridge (134-185 points within 5 m in one of the scans):
+    the output scale those points give is the roughness of a few metres of crest. With the
+    scan's own roughness as its prior (sgp.roughness_prior_points) 0.92 / 0.97; without it
+    0.76 / 0.87."""
+    assert _mean(_accuracy(kind, terrain_seed, scan_seed), "coverage_unobserved") >= 0.9
+    no_prior = (("roughness_prior_points", 0.0),)
+    assert _mean(_accuracy(kind, terrain_seed, scan_seed, no_prior), "coverage_unobserved") < 0.9
+
+
 @pytest.mark.parametrize("kind", ["ridged", "dem"])
 def test_unobserved_cells_within_0_7_of_the_nearest_fill(kind: str) -> None:
-    # 0.44 / 0.49 here; 0.77 / 0.73 with the cells only lowered to their sight-line bounds
+    # 0.43 / 0.47 here; 0.77 / 0.73 with the cells only lowered to their sight-line bounds
     # (sgp.truncation_spreads 0, cap_behind_returns and below_level_mean off);
     # benchmarks/bench_unobserved.py runs the protocol over other terrain and scan seeds
     rows = _accuracy(kind)
