@@ -231,6 +231,7 @@ def map_points(
             **hyper.to_dict(),
             **model.fit_info,
             "contact_points": 0 if contact is None else len(contact),
+            "hidden_variance_scale": scale,
             "negative_obstacle_cells": int(reach.sum()),
         },
         config=to_dict(cfg),

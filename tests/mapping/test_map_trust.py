@@ -251,3 +251,15 @@ def test_trials_across_a_ditch_or_a_pit_never_tip(terrain_seed, start, goal, see
     trajectory = result.trajectory
     assert result.row["end_reason"] != "tipped"
     assert terrain.height(trajectory["x"], trajectory["y"]).min() > -0.8  # never over a drop
+
+
+def test_each_frame_records_the_scale_on_its_hidden_ground() -> None:
+    """dem-like-2 scans 3: the third frame, on a knob, holds 165 points within 5 m; the others
+    1,848 and 134 (the second on a flank as rough as the scan around it)."""
+    terrain = dem_like_terrain(seed=2)
+    model = SGPElevationMap(CFG.sgp)
+    scales = [
+        map_scan(scan, CFG, model).hyperparameters["hidden_variance_scale"]
+        for scan in scan_set(terrain, 3, seed=3, sensor_height_m=0.8)
+    ]
+    assert scales[0] < 1.3 and scales[1] < 1.3 and scales[2] > 3.0
