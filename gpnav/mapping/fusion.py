@@ -142,17 +142,15 @@ def ground_roughness_m2(
     ones. None with fewer than 10 cells."""
     pts = np.asarray(levelled_points, dtype=np.float64)
     r = np.hypot(pts[:, 0], pts[:, 1])
-    pts = pts[(r <= range_m) & (r > min_range_m)]
-    side = int(np.ceil(2.0 * range_m / cell_m)) + 1
-    ij = np.clip(np.floor((pts[:, :2] + range_m) / cell_m).astype(np.int64), 0, side - 1)
-    key = ij[:, 0] * side + ij[:, 1]
-    count = np.bincount(key, minlength=side * side)
+    side = int(np.ceil(2.0 * range_m / cell_m)) + 1  # cell edges at -range_m + k cell_m
+    corner = cell_m / 2 - range_m
+    geometry = GridGeometry((side, side), (corner, corner), cell_m)
+    count, mean_z, centroid, _ = cell_statistics(pts[(r <= range_m) & (r > min_range_m)], geometry)
     held = count > 0
     if held.sum() < 10:
         return None
-    n = count[held]
-    x, y, z = (np.bincount(key, pts[:, k], minlength=side * side)[held] / n for k in range(3))
-    design = np.stack([x, y, np.ones_like(x)], axis=1)
+    z = mean_z[held]
+    design = np.column_stack([centroid[held], np.ones_like(z)])
     coef = np.linalg.lstsq(design, z, rcond=None)[0]
     return float(np.mean((z - design @ coef) ** 2))
 
