@@ -395,7 +395,7 @@ LIMITS: dict[str, Limit] = {
     "sgp.extrapolation_slope_factor": _nonneg(100.0),
     "sgp.truncation_spreads": _nonneg(100.0),
     "sgp.roughness_prior_points": _nonneg(1e9),
-    "sgp.roughness_range_m": _pos(1e4),
+    "sgp.roughness_range_m": _pos(100.0),  # a dense 0.5 m grid of 2 x this a side
     "sgp.contact_sigma_m": _pos(100.0),
     "sgp.contact_spacing_m": Limit(0.01, 10.0),
     "robot.length_m": _pos(100.0),
