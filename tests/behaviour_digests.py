@@ -16,6 +16,7 @@ import ast
 import csv
 import hashlib
 import json
+import os
 import platform
 import re
 import subprocess
@@ -103,8 +104,9 @@ def _npz_digests(path: Path, row_wall: re.Pattern[str] = WALL) -> dict[str, str]
 
 
 def _gpnav(*args: str, cwd: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # this checkout's gpnav, whatever is installed
     proc = subprocess.run(
-        [sys.executable, "-m", "gpnav_cli", *args], cwd=cwd, capture_output=True, text=True
+        [sys.executable, "-m", "gpnav_cli", *args], cwd=cwd, env=env, capture_output=True, text=True
     )
     if proc.returncode not in (0, 1):
         raise RuntimeError(f"gpnav {' '.join(args)} failed:\n{proc.stderr}")
