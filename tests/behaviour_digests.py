@@ -48,7 +48,9 @@ def install() -> dict[str, str]:
             versions[name] = "absent"
     from threadpoolctl import threadpool_info
 
-    blas = sorted({f"{i['internal_api']}:{i.get('architecture')}" for i in threadpool_info()})
+    # the BLAS alone: OpenMP joins the list once torch is loaded
+    infos = [i for i in threadpool_info() if i.get("user_api") == "blas"]
+    blas = sorted({f"{i['internal_api']}:{i.get('architecture')}" for i in infos})
     return {
         "python": platform.python_version(),
         "machine": platform.machine(),
