@@ -53,7 +53,8 @@ class GpRrtMethod:
         else plan (``step`` is a look without a path)."""
         from gpnav.errors import FitError, InputError
         from gpnav.mapping.pipeline import map_scan
-        from gpnav.planning.rrt_star import path_clear, plan_path
+        from gpnav.planning.rrt_star import plan_path
+        from gpnav.planning.segments import path_clear
 
         t0 = time.perf_counter()
         try:

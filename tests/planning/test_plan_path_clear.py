@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gpnav.planning.rrt_star import path_clear, plan_path
+from gpnav.planning.rrt_star import plan_path
+from gpnav.planning.segments import path_clear
 from tests.planning.planning_helpers import footprint_blocked, make_map, resample
 
 

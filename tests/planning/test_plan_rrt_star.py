@@ -240,20 +240,21 @@ def _rough_map():
 def test_every_node_cost_is_its_path_cost_by_the_shared_routine(robot) -> None:
     """With a traversability cost the tree's stored costs equal the costs of the nodes' paths,
     edge by edge, recomputed by the one segment routine (choose-parent and rewire included)."""
-    from gpnav.planning import rrt_star
+    from gpnav.planning.segments import check_segments, planner_grid, tree_samples
+    from gpnav.planning.tree import Tree, grow
 
     planner = PlannerConfig(iterations=1500, traversability_cost=2.0, shortcut=False)
     m = _rough_map()
-    grid = rrt_star.planner_grid(m, planner, robot, free_xy=(0.0, 0.0))
-    tree = rrt_star._Tree(planner.iterations + 1, np.zeros(2), 0.0, grid)
-    rrt_star._grow(grid, tree, np.array([4.0, 3.0]), planner, np.random.default_rng(7))
+    grid = planner_grid(m, planner, robot, free_xy=(0.0, 0.0))
+    tree = Tree(planner.iterations + 1, np.zeros(2), 0.0, grid)
+    grow(grid, tree, np.array([4.0, 3.0]), planner, np.random.default_rng(7))
     n = tree.n
     assert n > 300
     xy = np.stack([tree.x[:n], tree.y[:n]], axis=1)
     parent = tree.parent[:n]
     child = np.arange(1, n)
-    t = rrt_star.tree_samples(planner, m.geometry.resolution_m)
-    feasible, edge_cost, _ = rrt_star.check_segments(
+    t = tree_samples(planner, m.geometry.resolution_m)
+    feasible, edge_cost, _ = check_segments(
         grid, xy[parent[child]], xy[child], planner.traversability_cost, t
     )
     assert feasible.all()
@@ -265,19 +266,20 @@ def test_every_node_cost_is_its_path_cost_by_the_shared_routine(robot) -> None:
             j = int(parent[j])
     np.testing.assert_allclose(tree.cost[:n], recomputed, rtol=1e-9, atol=1e-9)
     # the tau term is in play: the costs exceed the 3D lengths
-    _, length_3d, _ = rrt_star.check_segments(grid, xy[parent[child]], xy[child], 0.0, t)
+    _, length_3d, _ = check_segments(grid, xy[parent[child]], xy[child], 0.0, t)
     assert (edge_cost > 1.2 * length_3d).mean() > 0.5
 
 
 def test_scalar_walk_of_extend_applies_the_rule_of_the_shared_routine(robot) -> None:
-    """``_extend`` (a scalar walk, for speed) and ``_segment_cells`` agree on random segments."""
-    from gpnav.planning import rrt_star
+    """``_extend`` (a scalar walk, for speed) and ``segment_cells`` agree on random"""
+    from gpnav.planning.segments import check_segments, planner_grid
+    from gpnav.planning.tree import Growth, Tree
 
     planner = PlannerConfig(coll_max=100)  # no edge nodes: every segment is walked to its end
     m = _rough_map()
-    grid = rrt_star.planner_grid(m, planner, robot)
-    tree = rrt_star._Tree(2, np.zeros(2), 0.0, grid)
-    growth = rrt_star._Growth.start(grid, tree, planner)
+    grid = planner_grid(m, planner, robot)
+    tree = Tree(2, np.zeros(2), 0.0, grid)
+    growth = Growth.start(grid, tree, planner)
     rng = np.random.default_rng(3)
     t_step = np.asarray(growth.t_step)
     walked, routine = [], []
@@ -287,6 +289,6 @@ def test_scalar_walk_of_extend_applies_the_rule_of_the_shared_routine(robot) -> 
         tree.x[0], tree.y[0] = a
         tree.w[0] = tree.cell_units(*a)
         walked.append(growth._extend(0, a[0], a[1], b[0], b[1], tree.cell_units(*b)) >= 0)
-        routine.append(bool(rrt_star.check_segments(grid, a[None], b[None], 0.0, t_step)[0][0]))
+        routine.append(bool(check_segments(grid, a[None], b[None], 0.0, t_step)[0][0]))
     assert walked == routine
     assert 50 < sum(walked) < 350  # both outcomes were exercised

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gpnav.planning.rrt_star import select_subgoal
+from gpnav.planning.frontier import select_subgoal
 
 FRONTIER = np.array([[5.0, 1.0], [5.0, -1.0], [-5.0, 0.0], [0.0, 5.0]])
 GOAL = np.array([20.0, 0.0])
