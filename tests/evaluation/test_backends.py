@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from gpnav.evaluation.backends import LocalBackend, RayBackend, ray_init_options
 from gpnav.evaluation.runner import read_trials_csv, run_trials, trajectory_path
 from gpnav.evaluation.scenario import Scenario
-from gpnav.evaluation.trial import WALL_CLOCK_KEYS
+from gpnav.evaluation.trial_record import WALL_CLOCK_KEYS
 from gpnav.simulation.terrain import Terrain
 from gpnav_cli.main import app
 

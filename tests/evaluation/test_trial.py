@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from gpnav.config import GpnavConfig, TrialConfig, merge
 from gpnav.evaluation.runner import read_trials_csv, run_trials, trajectory_path, write_trials_csv
 from gpnav.evaluation.scenario import Scenario
-from gpnav.evaluation.trial import WALL_CLOCK_KEYS
+from gpnav.evaluation.trial_record import WALL_CLOCK_KEYS
 from gpnav.grid import GridGeometry
 from gpnav.simulation.localization import Localization
 from gpnav.simulation.terrain import Terrain
@@ -249,7 +249,7 @@ def test_looks_between_plans_keep_a_clear_path_and_can_be_turned_off() -> None:
 
 
 def test_a_back_up_retraces_the_robot_s_own_track() -> None:
-    from gpnav.evaluation.trial import retraces
+    from gpnav.evaluation.trial_recovery import retraces
 
     track = np.column_stack([np.linspace(-3.0, 0.0, 31), np.zeros(31)])  # drove +x to (0, 0)
     assert retraces(track, np.array([0.0, 0.0, 0.0]), 0.6, 0.3)  # straight back along it
