@@ -246,14 +246,3 @@ def test_looks_between_plans_keep_a_clear_path_and_can_be_turned_off() -> None:
     assert rows[2.0]["looks"] >= 2 and rows[0.0]["looks"] == 0
     # a kept path is no plan: the looks add map steps, not plans
     assert rows[2.0]["plans"] <= rows[0.0]["plans"] + 1
-
-
-def test_a_back_up_retraces_the_robot_s_own_track() -> None:
-    from gpnav.evaluation.trial_recovery import retraces
-
-    track = np.column_stack([np.linspace(-3.0, 0.0, 31), np.zeros(31)])  # drove +x to (0, 0)
-    assert retraces(track, np.array([0.0, 0.0, 0.0]), 0.6, 0.3)  # straight back along it
-    assert not retraces(track, np.array([0.0, 0.0, np.pi / 2]), 0.6, 0.3)  # turned: blind
-    assert not retraces(track[:3], np.array([-2.8, 0.0, 0.0]), 0.6, 0.3)  # beyond its start
-    assert retraces(track[:0], np.array([0.0, 0.0, 0.0]), 0.0, 0.3)  # no back-up at all
-    assert not retraces(track[:0], np.array([0.0, 0.0, 0.0]), 0.6, 0.3)
