@@ -230,7 +230,9 @@ def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -
 def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
     """Bound + gradient per evaluation: closed form against autograd, at the frames' fitted
     hyperparameters, for 100 and 300 inducing points."""
-    from gpnav.mapping.sgp import _collapsed_bound, _FitData, _kernel_values, torch_threads
+    from gpnav.mapping.sgp import torch_threads
+    from gpnav.mapping.sgp.bound import _collapsed_bound, _FitData
+    from gpnav.mapping.sgp.hyperparameters import _kernel_values
 
     print("\nbound + gradient, ms per evaluation (median): closed form / autograd")
     for inducing in (100, 300):

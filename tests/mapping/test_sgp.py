@@ -11,16 +11,9 @@ import torch
 
 from gpnav.config import SGPConfig
 from gpnav.errors import ConfigError, FitError
-from gpnav.mapping.sgp import (
-    KERNELS,
-    Hyperparameters,
-    SGPElevationMap,
-    SGPRModel,
-    _collapsed_bound,
-    _FitData,
-    _kernel_values,
-    _mean_coefficients,
-)
+from gpnav.mapping.sgp import KERNELS, Hyperparameters, SGPElevationMap, SGPRModel
+from gpnav.mapping.sgp.bound import _collapsed_bound, _FitData
+from gpnav.mapping.sgp.hyperparameters import _kernel_values, _mean_coefficients
 
 
 def _bumpy_points(n: int = 400, seed: int = 1) -> np.ndarray:
