@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import gpytorch
 import numpy as np
@@ -11,9 +13,10 @@ import torch
 
 from gpnav.config import SGPConfig
 from gpnav.errors import ConfigError, FitError
-from gpnav.mapping.sgp import KERNELS, Hyperparameters, SGPElevationMap, SGPRModel
+from gpnav.mapping.sgp import KERNELS, Hyperparameters, SGPElevationMap
 from gpnav.mapping.sgp.bound import _collapsed_bound, _FitData
 from gpnav.mapping.sgp.hyperparameters import _kernel_values, _mean_coefficients
+from gpnav.mapping.sgp.reference import SGPRModel
 
 
 def _bumpy_points(n: int = 400, seed: int = 1) -> np.ndarray:
@@ -164,6 +167,24 @@ def test_model_is_gpytorch_sgpr() -> None:
     assert isinstance(model.gpytorch_model(), SGPRModel)
     assert isinstance(model.gpytorch_model().covar_module, gpytorch.kernels.InducingPointKernel)
     assert isinstance(model.gpytorch_model().scaled.base_kernel, gpytorch.kernels.MaternKernel)
+
+
+def test_fit_and_prediction_load_no_gpytorch() -> None:
+    """GPyTorch is the reference's (``gpytorch_model``): a fresh interpreter that fits and
+    predicts does not import it."""
+    code = """
+import sys
+import numpy as np
+from gpnav.config import SGPConfig
+from gpnav.mapping.sgp import SGPElevationMap
+xy = np.random.default_rng(0).uniform(-4.0, 4.0, (300, 2))
+model = SGPElevationMap(SGPConfig(inducing_points=30, iterations=5))
+model.fit(np.column_stack([xy, 0.1 * np.sin(xy[:, 0])]))
+model.predict_all(xy[:10])
+print("gpytorch" in sys.modules)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False"]
 
 
 @pytest.mark.parametrize("kernel", KERNELS)

@@ -27,8 +27,8 @@ One idea a module, each docstring with its formulas and shapes:
 - ``inducing``: farthest-point sampling of the inducing inputs;
 - ``threads``: torch's and BLAS's thread counts for a block;
 - ``elevation_map``: ``SGPElevationMap``, which fits frame after frame and predicts;
-- ``reference``: GPyTorch's SGPR model (``SGPRModel``), which the tests check the closed form
-  against.
+- ``reference``: GPyTorch's SGPR model (``SGPRModel``), built only on demand, which the tests
+  check the closed form against.
 """
 
 from gpnav.mapping.sgp.elevation_map import SGPElevationMap
@@ -36,14 +36,12 @@ from gpnav.mapping.sgp.hyperparameters import Hyperparameters
 from gpnav.mapping.sgp.inducing import farthest_point_indices
 from gpnav.mapping.sgp.kernel import KERNELS
 from gpnav.mapping.sgp.posterior import Prediction
-from gpnav.mapping.sgp.reference import SGPRModel
 from gpnav.mapping.sgp.threads import torch_threads
 
 __all__ = [
     "KERNELS",
     "Hyperparameters",
     "Prediction",
-    "SGPRModel",
     "SGPElevationMap",
     "farthest_point_indices",
     "torch_threads",

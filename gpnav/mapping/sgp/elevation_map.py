@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -27,8 +28,10 @@ from gpnav.mapping.sgp.hyperparameters import Hyperparameters, _kernel_values, _
 from gpnav.mapping.sgp.inducing import farthest_point_indices
 from gpnav.mapping.sgp.optimiser import _learn, _square_matrix
 from gpnav.mapping.sgp.posterior import Prediction, _posterior, _predict
-from gpnav.mapping.sgp.reference import SGPRModel
 from gpnav.mapping.sgp.threads import torch_threads
+
+if TYPE_CHECKING:
+    from gpnav.mapping.sgp.reference import SGPRModel
 
 
 class SGPElevationMap:
@@ -161,6 +164,8 @@ class SGPElevationMap:
         if self._data is None or self.hyperparameters is None:
             raise FitError("the elevation model has not been fitted")
         if self._model is None:
+            from gpnav.mapping.sgp.reference import SGPRModel  # GPyTorch, for this model only
+
             with torch_threads(self.config.torch_threads):
                 x, y, u = (torch.from_numpy(np.ascontiguousarray(v)) for v in self._data)
                 self._model = SGPRModel(x, y, u, self.config)
