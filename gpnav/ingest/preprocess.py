@@ -14,10 +14,15 @@ Steps, each switchable in ``PreprocessConfig``, in this order:
    distance to their neighbours exceeds the global mean by ``outlier_std_ratio`` deviations.
 
 Steps 4 and 5 use Open3D. The result is sorted lexicographically so that it does not depend on
-Open3D's internal hash order.
+Open3D's internal hash order. ``level_returns`` is step 1, ``preprocess_returns`` steps 2-5 and
+``preprocess`` both: the map step levels a scan once and hands the levelled returns to the
+sight lines and the roughness as well.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -33,14 +38,47 @@ def sensor_range(x: np.ndarray, y: np.ndarray, z: np.ndarray, cfg: PreprocessCon
     return np.sqrt(x * x + y * y + z * z if cfg.range_3d else x * x + y * y)
 
 
+@dataclass(frozen=True)
+class LevelledReturns:
+    """One scan's finite returns, levelled once a frame (step 1): what preprocessing, the sight
+    lines and the roughness of the whole scan start from."""
+
+    raw: np.ndarray  # (n, 3) the finite returns, sensor frame, m
+    rotation: np.ndarray  # (3, 3) the levelling rotation, the identity when not levelled
+    points: np.ndarray  # (n, 3) raw @ rotation.T when levelled, else raw: preprocessing's start
+    applied: bool  # levelled: ``level`` and a known attitude
+    index: int = 0  # the scan's frame index and source, for errors
+    source: str = ""
+
+    @cached_property
+    def levelled(self) -> np.ndarray:
+        """(n, 3) the returns the sight lines and the roughness see: ``points`` when levelled,
+        else the identity's product, as they have always taken it (it turns -0.0 into 0.0)."""
+        return self.points if self.applied else self.raw @ self.rotation.T
+
+
+def level_returns(scan: Scan, cfg: PreprocessConfig) -> LevelledReturns:
+    """The finite returns of ``scan`` and the rotation that levels them (step 1)."""
+    raw = finite_rows(np.asarray(scan.points, dtype=np.float64))
+    if cfg.level and scan.has_attitude:
+        rotation = levelling_rotation(float(scan.roll), float(scan.pitch))
+        return LevelledReturns(raw, rotation, raw @ rotation.T, True, scan.index, scan.source)
+    return LevelledReturns(raw, np.eye(3), raw, False, scan.index, scan.source)
+
+
 def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarray:
     """Levelled, cropped, down-sampled points (N, 3) float64, sensor-centred, metres.
 
     Raises InputError naming ``scan.source`` when no finite point is left.
     """
-    points = finite_rows(np.asarray(scan.points, dtype=np.float64))
-    if cfg.level and scan.has_attitude:
-        points = points @ levelling_rotation(float(scan.roll), float(scan.pitch)).T
+    return preprocess_returns(level_returns(scan, cfg), cfg, grid)
+
+
+def preprocess_returns(
+    returns: LevelledReturns, cfg: PreprocessConfig, grid: GridConfig
+) -> np.ndarray:
+    """Steps 2-5 of a scan's levelled returns: ``preprocess`` once the scan is levelled."""
+    points = returns.points
 
     dist = sensor_range(points[:, 0], points[:, 1], points[:, 2], cfg)
     keep = (dist >= cfg.min_range_m) & (dist <= cfg.max_range_m)
@@ -66,8 +104,8 @@ def preprocess(scan: Scan, cfg: PreprocessConfig, grid: GridConfig) -> np.ndarra
 
     if len(points) == 0:
         raise InputError(
-            f"frame {scan.index}: no point left after preprocessing "
+            f"frame {returns.index}: no point left after preprocessing "
             f"(range {cfg.min_range_m}-{cfg.max_range_m} m, z {cfg.z_min_m}-{cfg.z_max_m} m)",
-            scan.source or None,
+            returns.source or None,
         )
     return points
