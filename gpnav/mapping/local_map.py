@@ -26,7 +26,7 @@ from gpnav.npzfile import load_npz
 LAYERS = ("elevation", "variance", "slope", "flatness", "step_height", "traversability")
 # negative_obstacle: 1 where a robot would have a wheel over a drop the sensor cannot see into
 # or over unseen ground; drop: 1 on the drop itself (before that widening by the robot's reach);
-# unseen: 1 on blind-disc ground that no remembered scan saw (gpnav.mapping.pipeline.map_points)
+# unseen: 1 on blind-disc ground that no remembered scan saw (gpnav.mapping.stages)
 OPTIONAL_LAYERS = ("negative_obstacle", "drop", "unseen")
 
 

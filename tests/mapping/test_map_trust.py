@@ -24,8 +24,9 @@ from gpnav.evaluation.map_accuracy import (
     frame_accuracy,
     scan_set,
 )
-from gpnav.ingest.preprocess import preprocess
-from gpnav.mapping.pipeline import grid_geometry, map_scan, scan_sight_lines
+from gpnav.ingest.preprocess import level_returns, preprocess
+from gpnav.mapping.pipeline import grid_geometry, map_scan
+from gpnav.mapping.scan_stages import scan_sight_lines
 from gpnav.mapping.sgp import SGPElevationMap
 from gpnav.simulation.rugged import (
     dem_like_terrain,
@@ -137,7 +138,7 @@ def test_warm_fits_along_a_drive_over_env_b_reach_the_bound_of_a_converged_fit()
 def test_sight_line_bound_never_cuts_the_true_ground(make) -> None:
     terrain = make(seed=2)
     for scan in scan_set(terrain, 2, seed=4, sensor_height_m=0.6, spread_m=4.0):
-        bound = scan_sight_lines(scan, CFG)[0]
+        bound = scan_sight_lines(level_returns(scan, CFG.preprocess), grid_geometry(CFG), CFG)[0]
         from gpnav.mapping.local_map import LocalMap
 
         empty = LocalMap(grid_geometry(CFG), {}, pose=scan.pose)

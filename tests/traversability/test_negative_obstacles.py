@@ -7,7 +7,9 @@ import pytest
 
 from gpnav.config import GpnavConfig
 from gpnav.grid import GridGeometry
-from gpnav.mapping.pipeline import grid_geometry, scan_sight_lines
+from gpnav.ingest.preprocess import level_returns
+from gpnav.mapping.pipeline import grid_geometry
+from gpnav.mapping.scan_stages import scan_sight_lines
 from gpnav.simulation.lidar import Lidar
 from gpnav.simulation.terrain import Terrain
 
@@ -21,7 +23,7 @@ def test_every_sector_over_a_bottomless_pit_is_bounded() -> None:
     terrain = Terrain(np.where(pit, -20.0, 0.0), g, "pit")
     scan = Lidar().scan_at(terrain, 0.0, 0.0, 0.6)
     cfg = GpnavConfig()
-    bound = scan_sight_lines(scan, cfg)[0]
+    bound = scan_sight_lines(level_returns(scan, cfg.preprocess), grid_geometry(cfg), cfg)[0]
     cx, cy = grid_geometry(cfg).cell_centres()
     inside = (cx >= 3.5) & (np.hypot(cx, cy) <= 5.0) & (np.abs(cy) <= 1.5)
     assert inside.sum() > 50
@@ -157,7 +159,8 @@ def _behind_a_ridge(height_m: float) -> tuple[tuple[np.ndarray, ...], np.ndarray
     ridge = (xs >= 2.0) & (xs <= 2.6)
     terrain = Terrain(np.where(ridge, height_m, np.where(xs > 2.6, -0.5, 0.0)), g, "ridge")
     cfg = GpnavConfig()
-    lines = scan_sight_lines(Lidar().scan_at(terrain, 0.0, 0.0, 0.6), cfg)
+    scan = Lidar().scan_at(terrain, 0.0, 0.0, 0.6)
+    lines = scan_sight_lines(level_returns(scan, cfg.preprocess), grid_geometry(cfg), cfg)
     cx, cy = grid_geometry(cfg).cell_centres()
     truth = np.where((cx >= 2.0) & (cx <= 2.6), height_m, np.where(cx > 2.6, -0.5, 0.0)) - 0.6
     behind = (cx >= 3.0) & (np.hypot(cx, cy) <= 4.8) & (np.abs(cy) <= 1.0)
