@@ -8,30 +8,25 @@ a curving path, with a per-frame plan every 10th frame in ``plans/``. Then, time
    plus the Paths; target under 60 s for 1,000 frames.
 2. ``mosaic_folder`` of the same folder (fusion and ``mosaic.npz``, no PNG).
 
-Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_export.py`` (``--frames N`` for another size,
-``--repeat R`` for R timed exports, the median is printed).
+Run: ``python benchmarks/bench_export.py`` (``--frames N`` for another size, ``--repeat R`` for
+R timed exports: median, min and max).
 """
 
 from __future__ import annotations
 
-import argparse
-import os
 import shutil
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+import common
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from gpnav.atomic import write_json  # noqa: E402
-from gpnav.config import GpnavConfig, to_dict  # noqa: E402
-from gpnav.export.bag import export_bag  # noqa: E402
-from gpnav.grid import GridGeometry  # noqa: E402
-from gpnav.mapping.local_map import LAYERS, LocalMap  # noqa: E402
-from gpnav.mapping.mosaic import mosaic_folder  # noqa: E402
+from gpnav.atomic import write_json
+from gpnav.config import GpnavConfig, to_dict
+from gpnav.export.bag import export_bag
+from gpnav.grid import GridGeometry
+from gpnav.mapping.local_map import LAYERS, LocalMap
+from gpnav.mapping.mosaic import mosaic_folder
 
 
 def write_map_folder(folder: Path, frames: int, seed: int = 0) -> None:
@@ -59,35 +54,47 @@ def write_map_folder(folder: Path, frames: int, seed: int = 0) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--frames", type=int, default=1000)
     parser.add_argument("--repeat", type=int, default=1)
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     root = Path(tempfile.mkdtemp(prefix="gpnav-bench-export-"))
     try:
         folder = root / "map-bench"
-        t0 = time.perf_counter()
-        write_map_folder(folder, args.frames)
-        print(f"wrote {args.frames} frames in {time.perf_counter() - t0:.1f} s")
-        times = []
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            result = export_bag([folder], root / "bag")
-            times.append(time.perf_counter() - t0)
-        size_mb = result.mcap.stat().st_size / 1e6
-        median = statistics.median(times)
-        print(
-            f"export: {args.frames} frames, {result.message_count} messages, {size_mb:.0f} MB "
-            f"in {median:.1f} s (median of {len(times)}; {args.frames / median:.0f} frames/s); "
-            f"target < 60 s for 1,000 frames"
+        with common.Stopwatch() as write:
+            write_map_folder(folder, args.frames)
+        results = []
+        export = common.timed(
+            lambda: results.append(export_bag([folder], root / "bag")), args.repeat
         )
-        t0 = time.perf_counter()
-        mosaic = mosaic_folder(folder, root / "mosaic", figure=False).mosaic
+        result = results[-1]
+        size_mb = result.mcap.stat().st_size / 1e6
+        with common.Stopwatch() as mosaic_watch:
+            mosaic = mosaic_folder(folder, root / "mosaic", figure=False).mosaic
         h, w = mosaic.geometry.shape
-        print(f"mosaic: {args.frames} frames into {h} x {w} cells in "
-              f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
     finally:
         shutil.rmtree(root, ignore_errors=True)
+    record.table(
+        f"export and mosaic of a {args.frames}-frame map folder (target: export < 60 s for "
+        "1,000 frames)",
+        ["step", "s", "figures"],
+        [
+            ["write the folder (not a target)", round(write.s, 1), f"{args.frames} frames"],
+            [
+                f"gpnav export (median of {args.repeat}; min, max)",
+                round(export.median_s, 1),
+                f"{result.message_count} messages, {size_mb:.0f} MB, "
+                f"{args.frames / export.median_s:.0f} frames/s; "
+                f"{export.min_s:.1f}-{export.max_s:.1f} s",
+            ],
+            [
+                "gpnav mosaic (no PNG)",
+                round(mosaic_watch.s, 1),
+                f"{h} x {w} cells",
+            ],
+        ],
+    )
+    record.write()
 
 
 if __name__ == "__main__":

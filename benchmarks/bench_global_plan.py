@@ -10,20 +10,15 @@ Run: ``python benchmarks/bench_global_plan.py [--size 200] [--against FILE]``.
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
-import os
-import statistics
 import sys
-import time
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+import common
+import numpy as np
+from scipy.ndimage import gaussian_filter
 
-import numpy as np  # noqa: E402
-from scipy.ndimage import gaussian_filter  # noqa: E402
-
-from gpnav.grid import GridGeometry  # noqa: E402
-from gpnav.planning import global_plan  # noqa: E402
+from gpnav.grid import GridGeometry
+from gpnav.planning import global_plan
 
 
 def global_map(size: int, seed: int) -> tuple[np.ndarray, GridGeometry]:
@@ -37,12 +32,12 @@ def global_map(size: int, seed: int) -> tuple[np.ndarray, GridGeometry]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--size", type=int, default=200)
     parser.add_argument("--maps", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--against", metavar="FILE", help="another global_plan.py to time")
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     versions = {"this tree": global_plan}
     if args.against:
         spec = importlib.util.spec_from_file_location("global_plan_other", args.against)
@@ -58,19 +53,30 @@ def main() -> None:
         paths = {}
         for _ in range(args.repeats):
             for name, module in versions.items():
-                t0 = time.perf_counter()
-                plan = module.plan_global(tau, geometry, *ends, tau_crit=0.6, footprint_cells=5)
-                times[name].append(time.perf_counter() - t0)
+                with common.Stopwatch() as watch:
+                    plan = module.plan_global(tau, geometry, *ends, tau_crit=0.6, footprint_cells=5)
+                times[name].append(watch.s)
                 paths[name] = None if plan is None else plan.path_xy
         first = next(iter(paths.values()))
         for name, path in paths.items():
             same = (first is None and path is None) or np.array_equal(first, path)
             assert same, f"{name}: another path on map {seed}"
-    print(f"plan_global, {args.size} x {args.size} cells, goal beyond the observed half:")
-    base = statistics.median(times["this tree"])
-    for name, values in times.items():
-        median = statistics.median(values)
-        print(f"  {name}: median {median * 1e3:.1f} ms ({median / base:.2f}x this tree)")
+    timings = {name: common.Timing(tuple(values)) for name, values in times.items()}
+    base = timings["this tree"].median_s
+    record.table(
+        f"plan_global, {args.size} x {args.size} cells, goal beyond the observed half "
+        f"({args.maps} maps x {args.repeats} runs)",
+        ["code", "median ms", "min ms", "max ms", "x this tree"],
+        [
+            [
+                name,
+                *(round(x * 1e3, 1) for x in (t.median_s, t.min_s, t.max_s)),
+                round(t.median_s / base, 2),
+            ]
+            for name, t in timings.items()
+        ],
+    )
+    record.write()
 
 
 if __name__ == "__main__":

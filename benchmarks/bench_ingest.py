@@ -6,25 +6,17 @@ Run: python benchmarks/bench_ingest.py  (prints medians of repeated runs)
 
 from __future__ import annotations
 
-import statistics
 import struct
-import time
+import tempfile
+from pathlib import Path
 
+import common
 import numpy as np
 
 from gpnav.config import GridConfig, PreprocessConfig
 from gpnav.ingest.pointcloud2 import OUSTER_LAYOUT, VELODYNE_LAYOUT, decode_xyz, encode_pointcloud2
 from gpnav.ingest.preprocess import preprocess
 from gpnav.ingest.scan import Scan
-
-
-def _median_s(fn, repeats: int = 7) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def _struct_loop(cloud) -> np.ndarray:
@@ -37,36 +29,54 @@ def _struct_loop(cloud) -> np.ndarray:
 
 
 def main() -> None:
+    args, record = common.start(__file__, __doc__)
     n = 16 * 1875  # one VLP-16 turn
     rng = np.random.default_rng(0)
     points = rng.uniform(-30, 30, (n, 3))
+    rows = []
     for name, layout in (("velodyne", VELODYNE_LAYOUT), ("ouster", OUSTER_LAYOUT)):
         cloud = encode_pointcloud2(points, layout, height=16)
-        fast = _median_s(lambda c=cloud: decode_xyz(c))
-        slow = _median_s(lambda c=cloud: _struct_loop(c), repeats=3)
+        fast = common.timed(lambda c=cloud: decode_xyz(c))
+        slow = common.timed(lambda c=cloud: _struct_loop(c), repeats=3)
         assert np.allclose(decode_xyz(cloud), _struct_loop(cloud))
-        print(
-            f"decode {name} {n} points: {fast * 1e3:.2f} ms ({n / fast / 1e6:.1f} Mpoints/s); "
-            f"struct loop {slow * 1e3:.1f} ms; ratio {slow / fast:.0f}x"
+        rows.append(
+            [
+                name,
+                round(fast.median_s * 1e3, 2),
+                round(fast.min_s * 1e3, 2),
+                round(fast.max_s * 1e3, 2),
+                round(n / fast.median_s / 1e6, 1),
+                round(slow.median_s * 1e3, 1),
+                round(slow.median_s / fast.median_s),
+            ]
         )
+    record.table(
+        f"decode_xyz of {n} points against a per-point struct loop (median of 7; loop of 3)",
+        ["layout", "median ms", "min ms", "max ms", "Mpoints/s", "struct loop ms", "ratio"],
+        rows,
+    )
     scan = Scan(
         np.c_[rng.uniform(-8, 8, (n, 2)), rng.normal(-0.6, 0.05, n)], 0, roll=0.1, pitch=0.2
     )
+    rows = []
     for cfg in (PreprocessConfig(), PreprocessConfig(outlier_neighbours=10)):
-        t = _median_s(lambda c=cfg: preprocess(scan, c, GridConfig()))
+        t = common.timed(lambda c=cfg: preprocess(scan, c, GridConfig()))
         kept = len(preprocess(scan, cfg, GridConfig()))
-        print(
-            f"preprocess {n} points (voxel {cfg.voxel_size_m} m, "
-            f"outliers {cfg.outlier_neighbours}): {t * 1e3:.1f} ms -> {kept} points"
-        )
-    _mcap_check(points, rng)
+        ms = [round(x * 1e3, 1) for x in (t.median_s, t.min_s, t.max_s)]
+        rows.append([cfg.voxel_size_m, cfg.outlier_neighbours, *ms, kept])
+    record.table(
+        f"preprocess of {n} points (median of 7)",
+        ["voxel m", "outlier neighbours", "median ms", "min ms", "max ms", "points kept"],
+        rows,
+    )
+    _mcap_check(record, points, rng)
+    record.write()
 
 
-def _mcap_check(points: np.ndarray, rng: np.random.Generator, frames: int = 100) -> None:
+def _mcap_check(
+    record: common.Record, points: np.ndarray, rng: np.random.Generator, frames: int = 100
+) -> None:
     """The structural MCAP check gpnav runs before rosbags opens a bag, against reading it."""
-    import tempfile
-    from pathlib import Path
-
     from gpnav.ingest.mcap import check_mcap
     from gpnav.ingest.sources import open_source
     from gpnav.ingest.writers import write_bag
@@ -78,12 +88,21 @@ def _mcap_check(points: np.ndarray, rng: np.random.Generator, frames: int = 100)
         ]
         bag = write_bag(Path(tmp) / "big_mcap", scans, kind="mcap")
         storage = next(bag.glob("*.mcap"))
-        check = _median_s(lambda: check_mcap(storage))
-        read = _median_s(lambda: sum(len(s.points) for s in open_source(bag).scans()), repeats=3)
-        print(
-            f"check_mcap, {frames} VLP-16 frames ({storage.stat().st_size / 1e6:.0f} MB): "
-            f"{check * 1e3:.2f} ms; opening and decoding every frame {read * 1e3:.0f} ms "
-            f"({check / read * 100:.2f}%)"
+        check = common.timed(lambda: check_mcap(storage)).median_s
+        read = common.timed(
+            lambda: sum(len(s.points) for s in open_source(bag).scans()), repeats=3
+        ).median_s
+        record.table(
+            f"check_mcap on a {frames}-frame VLP-16 MCAP bag, against opening and decoding it",
+            ["bag MB", "check_mcap ms", "open and decode ms", "share %"],
+            [
+                [
+                    round(storage.stat().st_size / 1e6),
+                    round(check * 1e3, 2),
+                    round(read * 1e3),
+                    round(check / read * 100, 2),
+                ]
+            ],
         )
 
 

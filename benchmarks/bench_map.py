@@ -17,13 +17,13 @@ frame in one process, and with ``--convergence`` REV's SGP fit beside this one).
 
 from __future__ import annotations
 
-import argparse
 import functools
 import importlib
 import subprocess
 import sys
 import time
 
+import common
 import gpytorch
 import numpy as np
 import torch
@@ -102,7 +102,7 @@ def recipe_map(points: np.ndarray, geometry: GridGeometry) -> tuple[np.ndarray, 
     )
 
 
-def accuracy(frames: int, base: GpnavConfig) -> None:
+def accuracy(record: common.Record, frames: int, base: GpnavConfig) -> None:
     """GP vs binned mean vs nearest fill, 2-sigma coverage and stage times, beside the recipe,
     on scan sets of ridged and DEM-like terrains (several seeds, sensor 0.8 m, tilted poses), and
     on rough drivable ground (sensor 0.6 m, tilts up to 0.05 rad) what the unobserved cells'
@@ -111,10 +111,7 @@ def accuracy(frames: int, base: GpnavConfig) -> None:
     from gpnav.evaluation.map_accuracy import binned_mean, frame_accuracy, scan_set
     from gpnav.simulation.rugged import dem_like_terrain, ridged_terrain, rough_drivable_terrain
 
-    print(
-        "\nterrain      RMSE observed: GP / binned / recipe   unobserved <=4.5 m: GP / nearest"
-        " / recipe   2-sigma coverage obs / unobs (recipe)   masked unobs   ms: GP / recipe"
-    )
+    table = []
     sets = [
         (make, seed, 0.8, 0.12) for make in (ridged_terrain, dem_like_terrain) for seed in (0, 1)
     ]
@@ -141,15 +138,31 @@ def accuracy(frames: int, base: GpnavConfig) -> None:
             recipe_rows.append(frame_accuracy(lm, points, terrain))
         m = {k: np.nanmean([getattr(r, k) for r in rows]) for k in vars(rows[0])}
         r = {k: np.nanmean([getattr(x, k) for x in recipe_rows]) for k in vars(rows[0])}
-        print(
-            f"{terrain.name:<12} {m['gp_observed_m']:.3f} / {m['binned_observed_m']:.3f} / "
-            f"{r['gp_observed_m']:.3f}        {m['gp_unobserved_m']:.3f} / "
-            f"{m['nearest_unobserved_m']:.3f} / {r['gp_unobserved_m']:.3f}"
-            f"   {m['coverage_observed']:.2f} / {m['coverage_unobserved']:.2f} "
-            f"({r['coverage_observed']:.2f} / {r['coverage_unobserved']:.2f})"
-            f"   {np.mean(masked):.2f}"
-            f"   {np.median(totals[1:]) * 1e3:.0f} / {np.median(recipe_ms[1:]) * 1e3:.0f}"
+        table.append(
+            [
+                terrain.name,
+                f"{m['gp_observed_m']:.3f} / {m['binned_observed_m']:.3f} / "
+                f"{r['gp_observed_m']:.3f}",
+                f"{m['gp_unobserved_m']:.3f} / {m['nearest_unobserved_m']:.3f} / "
+                f"{r['gp_unobserved_m']:.3f}",
+                f"{m['coverage_observed']:.2f} / {m['coverage_unobserved']:.2f} "
+                f"({r['coverage_observed']:.2f} / {r['coverage_unobserved']:.2f})",
+                round(float(np.mean(masked)), 2),
+                f"{np.median(totals[1:]) * 1e3:.0f} / {np.median(recipe_ms[1:]) * 1e3:.0f}",
+            ]
         )
+    record.table(
+        f"accuracy on rugged terrains ({frames} scans a set)",
+        [
+            "terrain",
+            "RMSE observed m: GP / binned / recipe",
+            "unobserved <= 4.5 m: GP / nearest / recipe",
+            "2-sigma coverage obs / unobs (recipe)",
+            "masked unobserved",
+            "ms: GP / recipe",
+        ],
+        table,
+    )
 
 
 def fit_sets(bowl_scans: list[Scan], drive_frames: int) -> list[tuple[str, SGPConfig, list]]:
@@ -170,7 +183,9 @@ def fit_sets(bowl_scans: list[Scan], drive_frames: int) -> list[tuple[str, SGPCo
     ]
 
 
-def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -> None:
+def convergence(
+    record: common.Record, sets: list[tuple[str, SGPConfig, list]], baseline: str | None
+) -> None:
     """Each warm fit's bound against a fit of the same points run to convergence from a cold
     start (500 iterations, tolerances 1e-10 / 1e-14), and the warm fits' times; with
     ``baseline`` (a git revision) its SGP fit (``baseline_package``) fits the same points, with
@@ -180,8 +195,7 @@ def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -
     if baseline:
         module = importlib.import_module(f"{baseline_package(baseline)}.mapping.sgp")
         models[baseline] = module.SGPElevationMap
-    print("\nwarm fits against converged ones (bound per point, nats), one torch thread")
-    print(f"{'frames':<22}{'code':<12}{'max gap %':>10}{'median gap %':>13}{'evals':>7}{'ms':>8}")
+    gaps_table, learned_table = [], []
     for name, sgp, fitted in sets:
         tight = {"iterations": 500, "warm_iterations": 500}
         converged_cfg = merge(sgp, tight | {"tolerance_grad": 1e-10, "tolerance_change": 1e-14})
@@ -208,31 +222,48 @@ def convergence(sets: list[tuple[str, SGPConfig, list]], baseline: str | None) -
                         evaluations[k].append(warm[k].fit_info["evaluations"])
                         times[k].append(elapsed)
         for k in models:
-            print(
-                f"{name:<22}{k:<12}{max(gaps[k]):>10.2f}{np.median(gaps[k]):>13.3f}"
-                f"{np.median(evaluations[k]):>7.1f}{np.median(times[k]) * 1e3:>8.1f}"
+            gaps_table.append(
+                [
+                    name,
+                    k,
+                    round(max(gaps[k]), 2),
+                    round(float(np.median(gaps[k])), 3),
+                    round(float(np.median(evaluations[k])), 1),
+                    round(float(np.median(times[k])) * 1e3, 1),
+                ]
             )
-        print(
-            "  learned / converged (length-scale m, output scale m^2, noise m^2), frames 2, 6, 10:"
-        )
         for i in (1, 5, 9):
             if i < len(fitted):
                 c = converged[i]
-                row = [f"{c.lengthscale_m:.3f}, {c.outputscale_m2:.4f}, {c.noise_m2:.2e}"]
+                row = [
+                    name,
+                    i + 1,
+                    f"{c.lengthscale_m:.3f}, {c.outputscale_m2:.4f}, {c.noise_m2:.2e}",
+                ]
                 for k in models:
                     h = learned[k][i]
-                    row.append(
-                        f"{k}: {h.lengthscale_m:.3f}, {h.outputscale_m2:.4f}, {h.noise_m2:.2e}"
-                    )
-                print(f"    frame {i + 1}: converged {row[0]} | " + " | ".join(row[1:]))
+                    row.append(f"{h.lengthscale_m:.3f}, {h.outputscale_m2:.4f}, {h.noise_m2:.2e}")
+                learned_table.append(row)
+    record.table(
+        "warm fits against converged ones (bound per point, nats), one torch thread",
+        ["frames", "code", "max gap %", "median gap %", "evaluations", "ms"],
+        gaps_table,
+    )
+    record.table(
+        "learned / converged (length-scale m, output scale m^2, noise m^2)",
+        ["frames", "frame", "converged", *models],
+        learned_table,
+    )
 
 
-def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> None:
+def gradient_timing(
+    record: common.Record, scans: list[Scan], cfg: GpnavConfig, repeats: int = 20
+) -> None:
     """Bound + gradient per evaluation: closed form against autograd, at the frames' fitted
     hyperparameters, for 100 and 300 inducing points."""
     from gpnav.mapping.sgp import _collapsed_bound, _FitData, _kernel_values, torch_threads
 
-    print("\nbound + gradient, ms per evaluation (median): closed form / autograd")
+    rows = []
     for inducing in (100, 300):
         sgp = merge(cfg.sgp, {"inducing_points": inducing})
         model = SGPElevationMap(sgp)
@@ -253,7 +284,12 @@ def gradient_timing(scans: list[Scan], cfg: GpnavConfig, repeats: int = 20) -> N
                 gp.autograd_bound(x, y, u).backward()
                 auto.append(time.perf_counter() - t0)
         c, a = np.median(closed) * 1e3, np.median(auto) * 1e3
-        print(f"  {inducing} inducing, {len(x)} points: {c:.2f} / {a:.2f}  ({a / c:.2f}x)")
+        rows.append([inducing, len(x), round(c, 2), round(a, 2), round(a / c, 2)])
+    record.table(
+        "bound + gradient, ms per evaluation (median)",
+        ["inducing", "points", "closed form ms", "autograd ms", "autograd / closed form"],
+        rows,
+    )
 
 
 @functools.cache
@@ -283,7 +319,7 @@ def baseline_package(rev: str) -> str:
     return name
 
 
-def step_beside(scans: list[Scan], rev: str, passes: int = 4) -> None:
+def step_beside(record: common.Record, scans: list[Scan], rev: str, passes: int = 4) -> None:
     """The map step of REV's code and this code on the same frames, alternating frame by frame
     in one process (``passes`` times over the frames, a fresh model each pass): stage medians
     and the per-frame ratio of the totals, which the machine's swings do not move."""
@@ -313,20 +349,29 @@ def step_beside(scans: list[Scan], rev: str, passes: int = 4) -> None:
                     evaluations[k].append(models[k].fit_info["evaluations"])
                     for stage in STAGES:
                         times[k][stage].append(local_map.timings_s[stage])
-    print(f"\nmap step beside {rev}, {passes} passes alternating frame by frame (median ms)")
-    header = "".join(f"{s:>16}" for s in STAGES) + f"{'p95 total':>11}{'max':>7}{'evals':>7}"
-    print(f"{'code':<12}" + header)
+    rows = []
     for k in codes:
-        row = "".join(f"{np.median(times[k][s]) * 1e3:>16.1f}" for s in STAGES)
         total_ms = np.array(times[k]["total"]) * 1e3
-        p95, top = np.percentile(total_ms, 95), total_ms.max()
-        print(f"{k:<12}{row}{p95:>11.1f}{top:>7.1f}{np.mean(evaluations[k]):>7.2f}")
+        rows.append(
+            [
+                k,
+                *(round(float(np.median(times[k][s])) * 1e3, 1) for s in STAGES),
+                round(float(np.percentile(total_ms, 95)), 1),
+                round(float(total_ms.max()), 1),
+                round(float(np.mean(evaluations[k])), 2),
+            ]
+        )
+    record.table(
+        f"map step beside {rev}, {passes} passes alternating frame by frame (median ms)",
+        ["code", *STAGES, "p95 total", "max", "evaluations"],
+        rows,
+    )
     ratio = np.array(times[rev]["total"]) / np.array(times["this code"]["total"])
-    print(f"per-frame total, {rev} over this code: median {np.median(ratio):.2f}x")
+    record.note(f"per-frame total, {rev} over this code: median {np.median(ratio):.2f}x")
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--frames", type=int, default=8)
     parser.add_argument("--threads", type=int, default=1, help="torch threads for the recipe")
     parser.add_argument("--sweep", action="store_true", help="also sweep inducing points / voxel")
@@ -345,15 +390,14 @@ def main() -> None:
         default=None,
         help="git revision whose map step (and SGP fit, with --convergence) runs beside this one",
     )
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     torch.set_num_threads(args.threads)
 
     cfg = GpnavConfig()
-    t = time.perf_counter()
-    terrain, scans = make_scans(args.frames + 1)
+    with common.Stopwatch() as cast:
+        terrain, scans = make_scans(args.frames + 1)
     raw = [len(s.points) for s in scans]
-    cast_s = time.perf_counter() - t
-    print(f"{len(scans)} scans, {np.median(raw):.0f} points each (cast in {cast_s:.1f} s)")
+    record.note(f"{len(scans)} scans, {np.median(raw):.0f} points each (cast in {cast.s:.1f} s)")
     geometry = grid_geometry(cfg)
 
     def run(cfg: GpnavConfig) -> tuple[dict[str, list[float]], list[float], int]:
@@ -381,42 +425,56 @@ def main() -> None:
         lm = LocalMap(geometry, {"elevation": mean, "variance": variance}, pose=scan.pose)
         recipe_rmse.append(elevation_rmse(lm, terrain, observed_cells(points, geometry)))
 
-    print(f"\nper frame over {len(recipe_t)} warm frames, {size} points after preprocessing")
-    print(f"{'stage':<16}{'median ms':>10}{'p95 ms':>10}{'max ms':>10}")
-    for s in STAGES:
-        t_ms = np.array(times[s]) * 1e3
-        print(f"{s:<16}{np.median(t_ms):>10.1f}{np.percentile(t_ms, 95):>10.1f}{t_ms.max():>10.1f}")
+    def stats_ms(values: list[float]) -> list[float]:
+        t_ms = np.array(values) * 1e3
+        return [round(float(v), 1) for v in (np.median(t_ms), np.percentile(t_ms, 95), t_ms.max())]
+
+    record.table(
+        f"per frame over {len(recipe_t)} warm frames, {size} points after preprocessing",
+        ["stage", "median ms", "p95 ms", "max ms"],
+        [[s, *stats_ms(times[s])] for s in STAGES] + [["recipe total", *stats_ms(recipe_t)]],
+    )
     ours = float(np.median(times["total"]))
     theirs = float(np.median(recipe_t))
-    recipe_ms = np.array(recipe_t) * 1e3
-    print(f"{'recipe total':<16}{theirs * 1e3:>10.1f}{np.percentile(recipe_ms, 95):>10.1f}", end="")
-    print(f"{recipe_ms.max():>10.1f}")
-    print(f"\nspeed-up (median total): {theirs / ours:.1f}x")
-    print(f"RMSE over observed cells: gpnav {np.mean(rmse):.4f} m, ", end="")
-    print(f"recipe {np.mean(recipe_rmse):.4f} m")
+    record.note(f"speed-up (median total): {theirs / ours:.1f}x")
+    gp_rmse, recipe = np.mean(rmse), np.mean(recipe_rmse)
+    record.note(f"RMSE over observed cells: gpnav {gp_rmse:.4f} m, recipe {recipe:.4f} m")
 
     if args.accuracy:
-        accuracy(args.frames, load_config(args.config) if args.config else GpnavConfig())
+        accuracy(record, args.frames, load_config(args.config) if args.config else GpnavConfig())
 
     if args.gradient:
-        gradient_timing(scans[1:], cfg)
+        gradient_timing(record, scans[1:], cfg)
 
     if args.baseline:
-        step_beside(scans, args.baseline)
+        step_beside(record, scans, args.baseline)
 
     if args.convergence:
-        convergence(fit_sets(scans, 16), args.baseline)
+        convergence(record, fit_sets(scans, 16), args.baseline)
 
     if args.sweep:
-        print("\nsweep (warm frames): inducing, voxel -> median total ms, RMSE m")
+        rows = []
         for m in (40, 60, 80, 120, 160):
             for voxel in (0.1, 0.15, 0.2):
                 c = merge(
                     cfg, {"sgp": {"inducing_points": m}, "preprocess": {"voxel_size_m": voxel}}
                 )
                 t, r, n = run(c)
-                total_ms = np.median(t["total"]) * 1e3
-                print(f"  m={m:<4} voxel={voxel:<5} n={n:<5} {total_ms:7.1f} ms  {np.mean(r):.4f}")
+                rows.append(
+                    [
+                        m,
+                        voxel,
+                        n,
+                        round(float(np.median(t["total"])) * 1e3, 1),
+                        round(float(np.mean(r)), 4),
+                    ]
+                )
+        record.table(
+            "sweep (warm frames): inducing points and voxel size",
+            ["inducing", "voxel m", "points", "median total ms", "RMSE m"],
+            rows,
+        )
+    record.write()
 
 
 if __name__ == "__main__":

@@ -20,10 +20,10 @@ trials that tipped or entered a drop ("bad") and those that reached the goal.
 
 from __future__ import annotations
 
-import argparse
-import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+import common
 
 FAIR = {
     "f0": (3, (-7.4, -12.4), (-6.4, -2.9)),
@@ -58,13 +58,11 @@ OLDER = {
 
 
 def _trial(job: tuple[str, int, int, tuple, tuple, str]) -> tuple[str, int, str, float]:
-    import torch
-
     from gpnav.config import GpnavConfig, load_config
     from gpnav.evaluation.trial import run_trial
     from gpnav.simulation.rugged import pits_terrain
 
-    torch.set_num_threads(1)
+    common.limit_threads(1)
     name, seed, terrain_seed, start, goal, config = job
     cfg = load_config(Path(config)) if config else GpnavConfig()
     terrain = pits_terrain(seed=terrain_seed)
@@ -74,33 +72,44 @@ def _trial(job: tuple[str, int, int, tuple, tuple, str]) -> tuple[str, int, str,
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--set", choices=("fair", "older", "all"), default="all")
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--config", default="", help="YAML or TOML configuration")
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     crossings = {"fair": FAIR, "older": OLDER, "all": {**FAIR, **OLDER}}[args.set]
     jobs = [
         (name, seed, t, s, g, args.config)
         for name, (t, s, g) in crossings.items()
         for seed in range(args.seeds)
     ]
-    t0 = time.perf_counter()
     results: dict[str, list[tuple[str, float]]] = {}
-    with ProcessPoolExecutor(args.workers) as pool:
+    with common.Stopwatch() as watch, ProcessPoolExecutor(args.workers) as pool:
         for name, seed, reason, lowest in pool.map(_trial, jobs):
             results.setdefault(name, []).append((reason, lowest))
             print(f"{name:4s} seed {seed}  {reason:10s} lowest ground {lowest:6.2f} m", flush=True)
-    bad = goal = 0
-    for name, rows in results.items():
-        b = sum(r == "tipped" or z < -0.8 for r, z in rows)
-        bad, goal = bad + b, goal + sum(r == "goal" for r, _ in rows)
-        print(f"{name:4s} {' '.join(r for r, _ in rows)}  | tipped or in a drop: {b}")
-    print(
-        f"{len(jobs)} trials: tipped or in a drop {bad}, goal {goal}"
-        f" ({time.perf_counter() - t0:.0f} s)"
+    rows = []
+    for name, ends in results.items():
+        bad = sum(r == "tipped" or z < -0.8 for r, z in ends)
+        lowest = round(min(z for _, z in ends), 2)
+        rows.append([name, crossings[name][0], ", ".join(r for r, _ in ends), lowest, bad])
+    record.table(
+        f"per crossing: end reasons of seeds 0-{args.seeds - 1}, lowest true ground under the "
+        "robot (m; below -0.8 m it entered a drop), trials that tipped or entered a drop",
+        ["crossing", "terrain seed", "ends", "lowest m", "tipped or in a drop"],
+        rows,
     )
+    bad = sum(row[-1] for row in rows)
+    goal = sum(r == "goal" for ends in results.values() for r, _ in ends)
+    fair = [n for n in results if n in FAIR]
+    fair_goal = sum(r == "goal" for n in fair for r, _ in results[n])
+    record.table(
+        "all trials",
+        ["trials", "tipped or in a drop", "goal", "fair crossings' trials at the goal", "wall s"],
+        [[len(jobs), bad, goal, f"{fair_goal} of {len(fair) * args.seeds}", round(watch.s)]],
+    )
+    record.write()
 
 
 if __name__ == "__main__":

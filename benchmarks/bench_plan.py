@@ -6,7 +6,13 @@
    in the same run. Target: >= 10,000 iterations/s (1,000 iterations within 100 ms).
 2. Quality: the RRT* path length over the shortest footprint-feasible path of a grid search
    (8-connected Dijkstra over the cells whose footprint holds no blocked cell), median over 20
-   random maps. Target: <= 1.10.
+   random maps, with how many plans reached the goal, ended on a sub-goal or found no path (a
+   plan that missed the goal counts as an infinite ratio). Target: <= 1.10.
+
+"Goal in the map" is the planner's own local map: under the default ``circle`` frontier rule the
+disc of half the map width around the start, less the frontier band (frontier nodes are never
+extended, so nothing beyond them is reached); the queries' goals lie in that disc, and the grid
+search is kept to it, so that both search the same ground.
 
 3. With ``--against FILE``: another version of ``gpnav/planning/rrt_star.py`` (e.g. main's, from
    ``git show main:gpnav/planning/rrt_star.py > /tmp/rrt_star_main.py``) timed against this tree's
@@ -18,26 +24,22 @@ Run: ``python benchmarks/bench_plan.py`` (``--quick`` for a smoke run). Single-t
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import math
-import os
 import statistics
 import sys
-import time
+from collections import Counter
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import common
+import numpy as np
+from scipy.ndimage import gaussian_filter
 
-import numpy as np  # noqa: E402
-from scipy.ndimage import gaussian_filter  # noqa: E402
-
-from gpnav.config import PlannerConfig, RobotProfile  # noqa: E402
-from gpnav.grid import GridGeometry  # noqa: E402
-from gpnav.mapping.local_map import LocalMap  # noqa: E402
-from gpnav.planning import plan_path  # noqa: E402
-from gpnav.planning.gridsearch import shortest_grid_path  # noqa: E402
-from gpnav.planning.rrt_star import planner_grid  # noqa: E402
+from gpnav.config import PlannerConfig, RobotProfile
+from gpnav.grid import GridGeometry
+from gpnav.mapping.local_map import LocalMap
+from gpnav.planning import plan_path
+from gpnav.planning.gridsearch import shortest_grid_path
+from gpnav.planning.rrt_star import planner_grid
 
 
 def random_map(cells: int, seed: int, resolution_m: float = 0.2) -> LocalMap:
@@ -52,18 +54,28 @@ def random_map(cells: int, seed: int, resolution_m: float = 0.2) -> LocalMap:
 
 def query(local_map: LocalMap, planner: PlannerConfig, robot: RobotProfile, seed: int):
     """A start and goal (cell centres) joined by a footprint-feasible grid path at least 3 m long,
-    with start and goal free; ``None`` when the map has none (a new map is drawn)."""
+    with start and goal free and the goal in the planner's local map (the disc around the start
+    under the ``circle`` rule, the grid path kept to it); ``None`` when the map has none (a new
+    map is drawn)."""
     g = local_map.geometry
     free = planner_grid(local_map, planner, robot).free_mask()
     rng = np.random.default_rng(seed)
     cells = np.argwhere(free)
     if len(cells) < 2:
         return None
+    reach_m = g.width * g.resolution_m / 2 - planner.frontier_band_m
+    xs, ys = g.cell_centres()
     for _ in range(50):
         a, b = g.cell_to_world(cells[rng.choice(len(cells), 2, replace=False)])
-        if np.hypot(*(a - b)) < 3.0:
+        distance = np.hypot(*(a - b))
+        if distance < 3.0:
             continue
-        path, length = shortest_grid_path(free, g, tuple(a), tuple(b))
+        reachable = free
+        if planner.frontier_rule == "circle":
+            if distance > reach_m:
+                continue
+            reachable = free & (np.hypot(xs - a[0], ys - a[1]) <= reach_m)
+        path, length = shortest_grid_path(reachable, g, tuple(a), tuple(b))
         if math.isfinite(length):
             return a, b, length
     return None
@@ -152,35 +164,30 @@ def path_length(waypoints: np.ndarray) -> float:
     return float(np.hypot(*np.diff(waypoints[:, :2], axis=0).T).sum())
 
 
-def bench_speed(repeats: int) -> list[dict]:
+def bench_speed(repeats: int) -> list[list]:
+    """Per map size: ms per 1,000 iterations (median, min, max), it/s, the naive RRT*'s it/s and
+    the speed-up."""
+    return [speed_row(cells, repeats) for cells in (50, 100)]
+
+
+def speed_row(cells: int, repeats: int) -> list:
+    """``bench_speed``'s row for a map of ``cells`` x ``cells``."""
     robot = RobotProfile()
-    rows = []
-    for cells in (50, 100):
-        planner = PlannerConfig(iterations=1000)
-        m, start, goal = speed_map(cells, planner, robot)
-        fast = []
-        for r in range(repeats):
-            t0 = time.perf_counter()
-            plan_path(m, tuple(goal), planner, robot, start_xy=tuple(start), seed=r)
-            fast.append(time.perf_counter() - t0)
-        naive_iterations = planner.iterations
-        naive = []
-        for r in range(max(repeats // 2, 1)):
-            t0 = time.perf_counter()
-            NaiveRRTStar(m, planner, robot).run(start, goal, naive_iterations, seed=r)
-            naive.append(time.perf_counter() - t0)
-        fast_ips = planner.iterations / statistics.median(fast)
-        naive_ips = naive_iterations / statistics.median(naive)
-        rows.append(
-            {
-                "map": f"{cells}x{cells}",
-                "ms_per_1000": 1e3 * statistics.median(fast),
-                "fast_ips": fast_ips,
-                "naive_ips": naive_ips,
-                "speedup": fast_ips / naive_ips,
-            }
-        )
-    return rows
+    planner = PlannerConfig(iterations=1000)
+    m, start, goal = speed_map(cells, planner, robot)
+    fast = common.time_each(
+        lambda r: plan_path(m, tuple(goal), planner, robot, start_xy=tuple(start), seed=r),
+        range(repeats),
+    )
+    naive = common.time_each(
+        lambda r: NaiveRRTStar(m, planner, robot).run(start, goal, planner.iterations, seed=r),
+        range(max(repeats // 2, 1)),
+    )
+    fast_ips = planner.iterations / fast.median_s
+    naive_ips = planner.iterations / naive.median_s
+    ms = [round(1e3 * t, 1) for t in (fast.median_s, fast.min_s, fast.max_s)]
+    speedup = round(fast_ips / naive_ips, 1)
+    return [f"{cells} x {cells}", *ms, round(fast_ips), round(naive_ips), speedup]
 
 
 def speed_map(cells: int, planner: PlannerConfig, robot: RobotProfile):
@@ -216,9 +223,11 @@ def bench_against(path: str, repeats: int, frontier_rule: str = "circle") -> lis
             for r in range(repeats):
                 plans = {}
                 for name, fn in (("other", other.plan_path), ("this", plan_path)):
-                    t0 = time.perf_counter()
-                    plans[name] = fn(m, tuple(goal), planner, robot, start_xy=tuple(start), seed=r)
-                    times[name].append(time.perf_counter() - t0)
+                    with common.Stopwatch() as watch:
+                        plans[name] = fn(
+                            m, tuple(goal), planner, robot, start_xy=tuple(start), seed=r
+                        )
+                    times[name].append(watch.s)
                 a, b = plans["this"], plans["other"]
                 same += bool(
                     a.tree_size == b.tree_size
@@ -228,23 +237,25 @@ def bench_against(path: str, repeats: int, frontier_rule: str = "circle") -> lis
                 same_cost += bool(math.isclose(a.cost, b.cost, rel_tol=1e-9))
             ips = {k: planner.iterations / statistics.median(v) for k, v in times.items()}
             rows.append(
-                {
-                    "map": f"{cells}x{cells}",
-                    "tau_weight": tau_weight,
-                    "this_ips": ips["this"],
-                    "other_ips": ips["other"],
-                    "ratio": ips["this"] / ips["other"],
-                    "same": f"{same}/{repeats}",
-                    "same_cost": f"{same_cost}/{repeats}",
-                }
+                [
+                    f"{cells} x {cells}",
+                    tau_weight,
+                    round(ips["this"]),
+                    round(ips["other"]),
+                    round(ips["this"] / ips["other"], 2),
+                    f"{same}/{repeats}",
+                    f"{same_cost}/{repeats}",
+                ]
             )
     return rows
 
 
-def bench_quality(maps: int, iterations: int, shortcut: bool) -> list[float]:
+def bench_quality(maps: int, iterations: int, shortcut: bool) -> tuple[list[float], Counter]:
+    """Path length over the grid search's on ``maps`` random maps (inf where the goal was
+    missed), and the plans' outcomes (goal, sub-goal, no traversable path)."""
     robot = RobotProfile()
     planner = PlannerConfig(iterations=iterations, shortcut=shortcut)
-    ratios, seed = [], 100
+    ratios, seed, outcomes = [], 100, Counter()
     while len(ratios) < maps:
         seed += 1
         m = random_map(50, seed)
@@ -253,55 +264,61 @@ def bench_quality(maps: int, iterations: int, shortcut: bool) -> list[float]:
             continue
         start, goal, grid_length = q
         result = plan_path(m, tuple(goal), planner, robot, start_xy=tuple(start), seed=seed)
+        outcomes[result.status] += 1
         if not result.goal_reached:
             ratios.append(math.inf)  # counted: a failure is a bad path
             continue
         ratios.append(path_length(result.waypoints) / grid_length)
-    return ratios
+    return ratios, outcomes
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--quick", action="store_true", help="few repeats and maps")
     parser.add_argument("--against", metavar="FILE", help="another rrt_star.py to time against")
     parser.add_argument(
         "--frontier-rule",
         choices=("circle", "square"),
         default="circle",
-        help="this tree's frontier rule with --against (square: the rule of trees before #11)",
+        help="this tree's frontier rule with --against (square: the paper's literal rule)",
     )
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     repeats, maps = (3, 5) if args.quick else (9, 20)
     if args.against:
-        print(f"RRT* speed, this tree against {args.against} (1,000 iterations, median of runs)")
-        print(
-            f"{'map':>8} {'tau w':>6} {'this it/s':>10} {'other it/s':>11} {'ratio':>6} "
-            "same tree  same cost"
+        record.table(
+            f"RRT* speed, this tree against {args.against} (1,000 iterations, median of runs)",
+            ["map", "tau weight", "this it/s", "other it/s", "ratio", "same tree", "same cost"],
+            bench_against(args.against, 3 * repeats, args.frontier_rule),
         )
-        for row in bench_against(args.against, 3 * repeats, args.frontier_rule):
-            print(
-                f"{row['map']:>8} {row['tau_weight']:>6.1f} {row['this_ips']:>10.0f} "
-                f"{row['other_ips']:>11.0f} {row['ratio']:>6.2f} {row['same']:>9} "
-                f"{row['same_cost']:>10}"
-            )
+        record.write()
         return
-    print("RRT* speed (1,000 iterations, 3x3 footprint, median of runs)")
-    print(f"{'map':>8} {'ms/1000 it':>11} {'it/s':>9} {'naive it/s':>11} {'speed-up':>9}")
-    for row in bench_speed(repeats):
-        print(
-            f"{row['map']:>8} {row['ms_per_1000']:>11.1f} {row['fast_ips']:>9.0f} "
-            f"{row['naive_ips']:>11.0f} {row['speedup']:>8.1f}x"
-        )
-    print(f"\nPath quality: RRT* length / grid-search length, {maps} random 50x50 maps")
+    record.table(
+        f"RRT* speed (1,000 iterations, 3 x 3 footprint, {repeats} runs)",
+        ["map", "ms/1000 it median", "min", "max", "it/s", "naive it/s", "speed-up"],
+        bench_speed(repeats),
+    )
     base = PlannerConfig()
+    rows = []
     for iterations, shortcut in ((base.iterations, True), (base.iterations, False), (3000, False)):
-        ratios = bench_quality(maps, iterations, shortcut)
+        ratios, outcomes = bench_quality(maps, iterations, shortcut)
         finite = [r for r in ratios if math.isfinite(r)]
-        print(
-            f"  iterations {iterations:>5}, shortcut {str(shortcut):>5}: median "
-            f"{statistics.median(ratios):.3f}, max {max(finite):.3f}, "
-            f"goal missed {len(ratios) - len(finite)}/{len(ratios)}"
+        rows.append(
+            [
+                iterations,
+                "on" if shortcut else "off",
+                round(statistics.median(ratios), 3),
+                round(max(finite), 3) if finite else None,
+                outcomes["goal"],
+                outcomes["subgoal"],
+                outcomes["no traversable path"],
+            ]
         )
+    record.table(
+        f"Path quality: RRT* length / grid-search length, {maps} random 50 x 50 maps",
+        ["iterations", "shortcut", "median", "max", "goal", "sub-goal", "no path"],
+        rows,
+    )
+    record.write()
 
 
 if __name__ == "__main__":

@@ -14,16 +14,15 @@ past the end of the drive. Per-frame times are the pipeline's own (map:
 ``LocalMap.timings_s['total']``, plan: ``PlanResult.time_s``); wall times
 include reading the bag and writing every file. Run:
 
-    OMP_NUM_THREADS=1 python benchmarks/bench_plan_frames.py [--frames 100]
+    python benchmarks/bench_plan_frames.py [--frames 100]
 """
 
 from __future__ import annotations
 
-import argparse
 import tempfile
-import time
 from pathlib import Path
 
+import common
 import numpy as np
 
 from gpnav.config import GpnavConfig, LidarConfig
@@ -66,60 +65,69 @@ def drive(count: int) -> tuple[list[Scan], np.ndarray]:
     return scans, np.array([x[-1], y[-1]]) + 10.0 * heading
 
 
-def row(name: str, stats: dict[str, float]) -> str:
-    return f"| {name} | {stats['median_s'] * 1e3:.1f} | {stats['p95_s'] * 1e3:.1f} |"
-
-
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--frames", type=int, default=100)
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     cfg = GpnavConfig()
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        scans, goal = drive(args.frames)
-        bag = write_bag(Path(tmp) / "drive.bag", scans)
-        print(
-            f"{args.frames} scans cast and written in {time.perf_counter() - t0:.1f} s; goal {goal}"
-        )
+        with common.Stopwatch() as cast:
+            scans, goal = drive(args.frames)
+            bag = write_bag(Path(tmp) / "drive.bag", scans)
+        record.note(f"{args.frames} scans cast and written in {cast.s:.1f} s; goal {goal}")
 
         map_input(
             bag, Path(tmp) / "warm-up", cfg, frames=range(0, 2), figures=False
         )  # imports, JIT
 
-        t0 = time.perf_counter()
-        one = plan_frames(bag, tuple(goal), cfg, out_dir=Path(tmp) / "one")
-        wall_one = time.perf_counter() - t0
+        with common.Stopwatch() as wall_one:
+            one = plan_frames(bag, tuple(goal), cfg, out_dir=Path(tmp) / "one")
 
-        t0 = time.perf_counter()
-        map_input(bag, Path(tmp) / "two", cfg, figures=False)
-        t1 = time.perf_counter()
-        two = plan_frames(Path(tmp) / "two", tuple(goal), cfg)
-        wall_two, wall_two_map = time.perf_counter() - t0, t1 - t0
+        with common.Stopwatch() as wall_two:
+            with common.Stopwatch() as wall_two_map:
+                map_input(bag, Path(tmp) / "two", cfg, figures=False)
+            two = plan_frames(Path(tmp) / "two", tuple(goal), cfg)
 
-        t0 = time.perf_counter()
-        again = plan_frames(bag, tuple(goal), cfg, out_dir=Path(tmp) / "one")
-        wall_again = time.perf_counter() - t0
+        with common.Stopwatch() as wall_again:
+            again = plan_frames(bag, tuple(goal), cfg, out_dir=Path(tmp) / "one")
 
     n = args.frames
     outcomes: dict[str, int] = {}
     for f in one.frames:
         outcomes[f.outcome] = outcomes.get(f.outcome, 0) + 1
-    print(f"\noutcomes (one pass): {outcomes}; no path in frames {one.no_path}")
+    record.note(f"outcomes (one pass): {outcomes}; no path in frames {one.no_path}")
     same = [
         a.outcome == b.outcome and a.tree_size == b.tree_size
         for a, b in zip(one.frames, two.frames, strict=True)
     ]
-    print(f"two-pass plans with the same outcome and tree size: {sum(same)}/{n}")
-    print("\n| per frame (one pass) | median ms | p95 ms |\n| --- | --- | --- |")
-    for name, label in (("map", "map"), ("plan", "plan"), ("map_plus_plan", "map + plan")):
-        print(row(label, one.times_s[name]))
-    print("\n| run | wall s | per frame ms |\n| --- | --- | --- |")
-    print(f"| one pass: map + plan | {wall_one:.1f} | {wall_one / n * 1e3:.0f} |")
-    print(f"| two passes: map, then plan | {wall_two:.1f} | {wall_two / n * 1e3:.0f} |")
-    print(f"| (of which the map pass) | {wall_two_map:.1f} | {wall_two_map / n * 1e3:.0f} |")
-    print(f"| resume, nothing left | {wall_again:.1f} | {wall_again / n * 1e3:.0f} |")
-    print(f"\nresume wrote {len(again.written)} plans, kept {len(again.skipped)}")
+    record.note(f"two-pass plans with the same outcome and tree size: {sum(same)}/{n}")
+    record.table(
+        "per frame (one pass)",
+        ["step", "median ms", "p95 ms"],
+        [
+            [
+                label,
+                round(one.times_s[name]["median_s"] * 1e3, 1),
+                round(one.times_s[name]["p95_s"] * 1e3, 1),
+            ]
+            for name, label in (("map", "map"), ("plan", "plan"), ("map_plus_plan", "map + plan"))
+        ],
+    )
+    record.table(
+        f"runs over the same {n}-frame bag",
+        ["run", "wall s", "per frame ms"],
+        [
+            [label, round(watch.s, 1), round(watch.s / n * 1e3)]
+            for label, watch in (
+                ("one pass: map + plan", wall_one),
+                ("two passes: map, then plan", wall_two),
+                ("(of which the map pass)", wall_two_map),
+                ("resume, nothing left", wall_again),
+            )
+        ],
+    )
+    record.note(f"resume wrote {len(again.written)} plans, kept {len(again.skipped)}")
+    record.write()
 
 
 if __name__ == "__main__":

@@ -7,8 +7,8 @@ torch thread and ``OMP_NUM_THREADS=1``):
 
 - ``baseline``: the code of git revision REF (``--baseline``, e.g. the commit before a change),
   extracted to a temporary folder; left out without ``--baseline``.
-- ``old-settings``: this code with the physics settings before issue 13 (240 Hz, wheels as
-  PyBullet's convex hulls) and a new PyBullet world for the trial, as every trial built before.
+- ``old-settings``: this code with the earlier physics settings (240 Hz, wheels as PyBullet's
+  convex hulls) and a new PyBullet world for the trial, as every trial built before.
 - ``default``: this code as ``gpnav trial`` runs it: default settings, and the worker's world
   (heightfield) kept from an earlier trial, as every trial after a worker's first finds it.
 - ``implicit``: ``default`` with ``trial.implicit_cylinders`` (faster contacts, not the default:
@@ -31,6 +31,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import common
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -96,13 +98,13 @@ def _run(code_root: Path, args: argparse.Namespace, seed: int, variant: str) -> 
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--task", default="T3")
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--timeout", type=float, default=None, help="simulated s (default: config)")
     parser.add_argument("--baseline", default=None, help="git revision of the 'before' code")
     parser.add_argument("--implicit", action="store_true", help="also the 'implicit' variant")
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     variants: list[tuple[str, Path]] = []
     with tempfile.TemporaryDirectory() as tmp:
         if args.baseline:
@@ -122,26 +124,35 @@ def main() -> None:
                     f"{r['end_reason']}",
                     flush=True,
                 )
-    print(f"task {args.task}, {args.seeds} seeds, medians; stage seconds (share of wall)")
-    print(
-        "variant        sim_s  wall_s    RTF   cpu_s RTF_cpu  physics     sensing     map"
-        "         plan"
-    )
-    for variant, rows in results.items():
+    rows = []
+    for variant, rows_of in results.items():
 
-        def med(key: str, rows: list[dict] = rows) -> float:
+        def med(key: str, rows: list[dict] = rows_of) -> float:
             return statistics.median(float(r[key]) for r in rows)
 
-        stages = ""
+        stages = []
         for _, key in STAGES:
-            share = statistics.median(float(r[key]) / float(r["wall_time_s"]) for r in rows)
-            stages += f" {med(key):5.2f} ({share * 100:3.0f}%)"
-        rtf_cpu = statistics.median(float(r["time_s"]) / float(r["cpu_time_s"]) for r in rows)
-        print(
-            f"{variant:12s} {med('time_s'):7.1f} {med('wall_time_s'):7.2f} "
-            f"{med('real_time_factor'):6.2f} {med('cpu_time_s'):7.2f} {rtf_cpu:7.2f}"
-            f"{stages}  {','.join(r['end_reason'] for r in rows)}"
+            share = statistics.median(float(r[key]) / float(r["wall_time_s"]) for r in rows_of)
+            stages.append(f"{med(key):.2f} ({share * 100:.0f}%)")
+        rtf_cpu = statistics.median(float(r["time_s"]) / float(r["cpu_time_s"]) for r in rows_of)
+        rows.append(
+            [
+                variant,
+                round(med("time_s"), 1),
+                round(med("wall_time_s"), 2),
+                round(med("real_time_factor"), 2),
+                round(med("cpu_time_s"), 2),
+                round(rtf_cpu, 2),
+                *stages,
+                ", ".join(r["end_reason"] for r in rows_of),
+            ]
         )
+    record.table(
+        f"task {args.task}, {args.seeds} seeds, medians; stage seconds (share of wall)",
+        ["variant", "sim s", "wall s", "RTF", "cpu s", "RTF cpu", *(n for n, _ in STAGES), "ends"],
+        rows,
+    )
+    record.write()
 
 
 if __name__ == "__main__":

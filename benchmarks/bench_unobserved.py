@@ -4,9 +4,9 @@ The test (``tests/mapping/test_map_trust.py``) checks one ridged and one DEM-lik
 three scans of scan seed 11, sensor 0.8 m); this runs the same protocol over other seeds, so a
 change to how the map fills unobserved cells is judged on terrains it was not made on. Printed
 per set: RMSE of the map and of the nearest fill over the unobserved cells within 4.5 m (pooled
-over the set's scans as the test pools them: the mean of the per-scan RMSEs), their ratio (issue
-10's target: <= 0.7), the map's mean error there (bias, m) and its 2-sigma coverage, and the same
-split into the blind disc (r < 3 m) and beyond it (the shadows of crests).
+over the set's scans as the test pools them: the mean of the per-scan RMSEs), their ratio (the
+target: at most 0.7), the map's mean error there (bias, m) and its 2-sigma coverage, and the
+same split into the blind disc (r < 3 m) and beyond it (the shadows of crests).
 
     python benchmarks/bench_unobserved.py [--terrain-seeds 0 1 2 5] [--scan-seeds 11 3]
         [--config FILE]   (e.g. sgp: {truncation_spreads: 0} for the cells only lowered)
@@ -14,8 +14,7 @@ split into the blind disc (r < 3 m) and beyond it (the shadows of crests).
 
 from __future__ import annotations
 
-import argparse
-
+import common
 import numpy as np
 
 from gpnav.config import GpnavConfig, load_config, merge
@@ -47,19 +46,15 @@ def region_errors(local_map, points, terrain) -> dict[str, tuple[np.ndarray, np.
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--terrain-seeds", type=int, nargs="+", default=[0, 1, 2, 5])
     parser.add_argument("--scan-seeds", type=int, nargs="+", default=[11, 3])
     parser.add_argument("--scans", type=int, default=3)
     parser.add_argument("--config", default="", help="YAML or TOML configuration")
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     base = load_config(args.config) if args.config else GpnavConfig()
     cfg = merge(base, {"robot": {"sensor_height_m": 0.8}})  # as the held-out scans
-    print(
-        f"{'set':<22}{'GP m':>7}{'nearest':>9}{'ratio':>7}{'bias m':>8}{'cover':>7}"
-        f"   blind disc: ratio, bias   beyond: ratio, bias"
-    )
-    ratios, covers = [], []
+    ratios, covers, table = [], [], []
     for kind, make in (("ridged", ridged_terrain), ("dem-like", dem_like_terrain)):
         for terrain_seed in args.terrain_seeds:
             terrain = make(seed=terrain_seed)
@@ -80,21 +75,37 @@ def main() -> None:
                     e_gp = np.concatenate([e for e, _ in regions[name]])
                     e_nn = np.concatenate([n for _, n in regions[name]])
                     rmse_gp, rmse_nn = np.sqrt(np.mean(e_gp**2)), np.sqrt(np.mean(e_nn**2))
-                    split.append(f"{rmse_gp / rmse_nn:5.2f}, {np.mean(e_gp):+.2f}")
+                    split += [round(rmse_gp / rmse_nn, 2), f"{np.mean(e_gp):+.2f}"]
                 bias = np.mean(np.concatenate([e for e, _ in regions["disc"] + regions["beyond"]]))
                 cover = np.mean([r.coverage_unobserved for r in rows])
                 covers.append(cover)
                 name = f"{kind}-{terrain_seed} scans {scan_seed}"
-                print(
-                    f"{name:<22}{gp:>7.3f}{nearest:>9.3f}{gp / nearest:>7.3f}{bias:>+8.2f}"
-                    f"{cover:>7.3f}   {split[0]:>22}   {split[1]:>13}"
+                table.append(
+                    [
+                        name,
+                        round(float(gp), 3),
+                        round(float(nearest), 3),
+                        round(float(gp / nearest), 3),
+                        f"{bias:+.2f}",
+                        round(float(cover), 3),
+                        *split,
+                    ]
                 )
+                print(*table[-1], flush=True)
+    record.table(
+        "unobserved cells within 4.5 m: RMSE of the map and of the nearest fill, their ratio, the "
+        "map's bias and 2-sigma coverage; the ratio and bias in the blind disc and beyond",
+        ["set", "GP m", "nearest m", "ratio", "bias m", "coverage"]
+        + ["disc ratio", "disc bias m", "beyond ratio", "beyond bias m"],
+        table,
+    )
     ratios, covers = np.array(ratios), np.array(covers)
-    print(
+    record.note(
         f"ratio: median {np.median(ratios):.2f}, worst {np.max(ratios):.2f}, at most 0.7 on"
         f" {np.sum(ratios <= 0.7)} of {len(ratios)}; 2-sigma coverage: {covers.min():.3f}-"
         f"{covers.max():.3f}, 0.9-0.98 on {np.sum((covers >= 0.9) & (covers <= 0.98))}"
     )
+    record.write()
 
 
 if __name__ == "__main__":

@@ -9,23 +9,22 @@ on ``gpnav_cli.main.app``.
 Every run is one of: accepted (exit 0, or 1 for a plan without a path), exit 2 with one line on
 stderr, or anything else (a traceback, another exit code, several lines): the last must be 0.
 
-Run: OMP_NUM_THREADS=1 python benchmarks/fuzz_inputs.py [--inputs 500] [--seed 0]
+Run: python benchmarks/fuzz_inputs.py [--inputs 500] [--seed 0]
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import shutil
 import sys
 import tempfile
-import time
 from collections import Counter
 from pathlib import Path
 
+import common
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "ingest"))
+sys.path.insert(0, str(common.ROOT / "tests" / "ingest"))
 
 from fuzz_corpus import build_bases, mutated_inputs  # noqa: E402
 from typer.testing import CliRunner  # noqa: E402
@@ -223,64 +222,73 @@ def argument_cases(sample: str, map_dir: str, out: str) -> list[tuple[list[str],
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--inputs", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
     runner = CliRunner()
     work = Path(tempfile.mkdtemp(prefix="gpnav-fuzz-"))
     details: list[str] = []
     accepted: list[str] = []  # hostile cases that are valid after all (0 where 0 is allowed)
     try:
-        t0 = time.perf_counter()
-        inputs = fuzz_inputs(work, args.inputs, args.seed, runner, details)
-        t1 = time.perf_counter()
-        sample = str(work / "bases" / "base.npz")
-        small = work / "small.yaml"
-        map_dir = str(work / "map-sample")
-        made = runner.invoke(app, ["map", sample, "--out", map_dir, "--config", str(small)])
-        assert made.exit_code == 0, made.output
-        rng = np.random.default_rng(args.seed)
-        hostile: Counter[str] = Counter()
-        out = str(work / "out")
-        cases = [
-            (
-                "config " + label,
-                ["map", sample, "--out", out, "--no-figures", "--force", "--config", str(path)],
-                False,
-            )
-            for label, path in config_cases(work, rng)
-        ]
-        n_config = len(cases)
-        cases += [
-            ("args " + " ".join(argv), argv, is_plan)
-            for argv, is_plan in argument_cases(sample, map_dir, out)
-        ]
-        n_args = len(cases) - n_config
-        for label, argv, is_plan in cases:
-            result = runner.invoke(app, argv)
-            got = classify(result, is_plan)
-            hostile[got] += 1
-            if got == OTHER:
-                details.append(f"{label}: {_describe(result)}")
-            elif got == ACCEPTED:
-                accepted.append(f"{label} (exit {result.exit_code})")
-        t2 = time.perf_counter()
+        with common.Stopwatch() as inputs_watch:
+            inputs = fuzz_inputs(work, args.inputs, args.seed, runner, details)
+        with common.Stopwatch() as hostile_watch:
+            sample = str(work / "bases" / "base.npz")
+            small = work / "small.yaml"
+            map_dir = str(work / "map-sample")
+            made = runner.invoke(app, ["map", sample, "--out", map_dir, "--config", str(small)])
+            assert made.exit_code == 0, made.output
+            rng = np.random.default_rng(args.seed)
+            hostile: Counter[str] = Counter()
+            out = str(work / "out")
+            cases = [
+                (
+                    "config " + label,
+                    ["map", sample, "--out", out, "--no-figures", "--force", "--config", str(path)],
+                    False,
+                )
+                for label, path in config_cases(work, rng)
+            ]
+            n_config = len(cases)
+            cases += [
+                ("args " + " ".join(argv), argv, is_plan)
+                for argv, is_plan in argument_cases(sample, map_dir, out)
+            ]
+            n_args = len(cases) - n_config
+            for label, argv, is_plan in cases:
+                result = runner.invoke(app, argv)
+                got = classify(result, is_plan)
+                hostile[got] += 1
+                if got == OTHER:
+                    details.append(f"{label}: {_describe(result)}")
+                elif got == ACCEPTED:
+                    accepted.append(f"{label} (exit {result.exit_code})")
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    print(f"mutated inputs: {sum(inputs.values())} (seed {args.seed}) in {t1 - t0:.0f} s")
-    for key in (ACCEPTED, ONE_LINE, OTHER):
-        print(f"  {key:18s} {inputs[key]}")
-    print(
-        f"hostile arguments and configurations: {n_args + n_config} "
-        f"({n_args} argument lists, {n_config} configuration files) in {t2 - t1:.0f} s"
+    kinds = (ACCEPTED, ONE_LINE, OTHER)
+    record.table(
+        f"outcomes (seed {args.seed})",
+        ["corpus", "s", *kinds],
+        [
+            [
+                f"{sum(inputs.values())} mutated inputs",
+                round(inputs_watch.s),
+                *(inputs[k] for k in kinds),
+            ],
+            [
+                f"{n_args + n_config} hostile cases ({n_args} argument lists, "
+                f"{n_config} configuration files)",
+                round(hostile_watch.s),
+                *(hostile[k] for k in kinds),
+            ],
+        ],
     )
-    for key in (ACCEPTED, ONE_LINE, OTHER):
-        print(f"  {key:18s} {hostile[key]}")
     for line in accepted:
-        print("  accepted:", line)
+        record.note(f"accepted: {line}")
     for line in details:
-        print("  !", line)
+        record.note(f"! {line}")
+    record.write()
     return 1 if inputs[OTHER] or hostile[OTHER] else 0
 
 

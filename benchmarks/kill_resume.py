@@ -2,13 +2,12 @@
 finishes what the killed run began: every frame's .npz and PNG panel, no temporary left behind,
 and layers equal to an uninterrupted run's.
 
-Run: OMP_NUM_THREADS=1 python benchmarks/kill_resume.py [--kills 9] [--seed 0]
+Run: python benchmarks/kill_resume.py [--kills 9] [--seed 0]
 (about 30 s a kill on the 2-core machine: the sample bag's 4 frames, with --figures)
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import signal
 import subprocess
@@ -17,9 +16,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import common
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = common.ROOT
 INPUT = ROOT / "data" / "sample" / "sample.bag"
 
 
@@ -53,21 +53,22 @@ def _layers_equal(a: Path, b: Path) -> bool:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--kills", type=int, default=9)
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
+    parser = common.parser(__doc__)
+    parser.add_argument("--kills", type=int, default=9, help="how many runs to kill")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the moments to kill at")
+    args, record = common.start(__file__, __doc__, parser)
     rng = np.random.default_rng(args.seed)
     work = Path(tempfile.mkdtemp(prefix="gpnav-kill-"))
-    t0 = time.perf_counter()
     base = work / "base"
-    if _map(base).wait() != 0:
+    with common.Stopwatch() as full:
+        failed = _map(base).wait() != 0
+    if failed:
         print("the uninterrupted run failed")
         return 1
-    full_s = time.perf_counter() - t0
+    full_s = full.s
     n_frames = _state(base)[0]
-    print(f"uninterrupted run: {n_frames} frames with panels in {full_s:.1f} s")
-    ok = 0
+    record.note(f"uninterrupted run: {n_frames} frames with panels in {full_s:.1f} s")
+    ok, rows = 0, []
     for k in range(args.kills):
         out = work / f"kill{k}"
         delay = float(rng.uniform(0.3, 0.95)) * full_s
@@ -82,13 +83,33 @@ def main() -> int:
         complete = after == (n_frames, n_frames, 0)
         equal = rerun.returncode == 0 and complete and _layers_equal(base, out)
         ok += equal
+        rows.append([k, round(delay, 1), *killed, rerun.returncode, *after, equal])
         print(
             f"kill {k} at {delay:5.1f} s: left {killed[0]} npz, {killed[1]} png, {killed[2]} "
             f"temporaries; rerun exit {rerun.returncode}: {after[0]} npz, {after[1]} png, "
             f"{after[2]} temporaries; layers equal to the uninterrupted run: {equal}"
             + (f" ({err.decode().strip()[:200]})" if rerun.returncode else "")
         )
-    print(f"{ok} of {args.kills} killed runs finished whole on rerun")
+    record.table(
+        "kills: what each left, what its rerun left, and whether the layers equal an uninterrupted "
+        "run's",
+        [
+            "kill",
+            "at s",
+            "left npz",
+            "left png",
+            "left temporaries",
+            "rerun exit",
+            "npz",
+            "png",
+            "temporaries",
+            "layers equal",
+        ],
+        rows,
+        show=False,
+    )
+    record.note(f"{ok} of {args.kills} killed runs finished whole on rerun")
+    record.write()
     return 0 if ok == args.kills else 1
 
 

@@ -7,9 +7,9 @@ writes OUT_DIR/{pits,ridged,dem-like,rough}-SEED.npz (``heights``, ``cell_size``
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
+import common
 import numpy as np
 
 from gpnav.simulation.rugged import (
@@ -28,7 +28,7 @@ KINDS = {
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__, record=False)
     parser.add_argument("out", type=Path)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args()

@@ -13,7 +13,8 @@ Rows (the paper's, Sec. IV and Table I; T2's count is not given, it runs T1's 10
 
 Each row runs gp-rrt, grid-rrt, putn-like and the oracle on the same seeds (0 .. n-1), each into
 its own folder under ``--out`` (``<row>[-<method>][-noisy]``, the names ``gpnav trial`` gives),
-then ``gpnav report`` writes Table I and the figures to ``<out>/report``. Trial folders resume: a
+then ``gpnav report`` writes Table I and the figures to ``<out>/report``; its Table I goes into
+the record too. Trial folders resume: a
 rerun runs only the trials a folder lacks, so an interrupted table picks up where it stopped.
 ``--max-trials`` caps every row's count (short checks; a later full run adds the rest).
 Run it from the repository root; it calls ``python -m gpnav_cli`` with this interpreter.
@@ -21,12 +22,14 @@ Run it from the repository root; it calls ``python -m gpnav_cli`` with this inte
 
 from __future__ import annotations
 
-import argparse
+import csv
 import os
 import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+
+import common
 
 METHODS = "gp-rrt,grid-rrt,putn-like,oracle"
 
@@ -66,7 +69,7 @@ def rows(env_a_mesh: Path) -> list[Row]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__)
     parser.add_argument("--workers", type=int, default=1, help="trial worker processes")
     parser.add_argument("--out", type=Path, default=Path("reports/table1"))
     parser.add_argument("--rows", default="", help="comma-separated row names (default: all)")
@@ -74,7 +77,7 @@ def main() -> None:
     parser.add_argument("--max-trials", type=int, default=0, help="cap on every row's count")
     parser.add_argument("--env-a-mesh", type=Path, default=Path("/work/shared/data/env_a"))
     parser.add_argument("--dry-run", action="store_true", help="print the commands only")
-    args = parser.parse_args()
+    args, record = common.start(__file__, __doc__, parser)
 
     wanted = {r.strip() for r in args.rows.split(",") if r.strip()}
     chosen = [r for r in rows(args.env_a_mesh) if not wanted or r.name in wanted]
@@ -109,8 +112,14 @@ def main() -> None:
             sys.exit(f"table1: {row.name} failed (its error above); the rows before it stand")
     report = [*cli, "report", *folders, "--out", str(args.out / "report")]
     print(" ".join(report), flush=True)
-    if not args.dry_run and subprocess.run(report, env=env).returncode:
+    if args.dry_run:
+        return
+    if subprocess.run(report, env=env).returncode:
         sys.exit("table1: the report failed (its error above); the trial folders stand")
+    with open(args.out / "report" / "tables" / "table_1.csv", newline="") as f:
+        header, *cells = list(csv.reader(f))
+    record.table("Table I (gpnav report)", header, cells, show=False)
+    record.write()
 
 
 if __name__ == "__main__":
