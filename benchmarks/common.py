@@ -263,23 +263,42 @@ def _plain(value: Any) -> Any:
     return str(value)
 
 
-def cell_text(value: Cell) -> str:
-    """A table cell as printed: numbers as kept (the scripts round them), ``None`` as '-'."""
+def _decimals(value: Cell) -> int:
+    if not isinstance(value, float) or not value == value or value in (float("inf"), -float("inf")):
+        return 0
+    text = repr(value)
+    return len(text.split(".")[1]) if "." in text and "e" not in text else 0
+
+
+def cell_text(value: Cell, decimals: int = 0) -> str:
+    """A table cell as printed: numbers as kept (the scripts round them), floats with at least
+    ``decimals`` decimals, thousands separated, ``None`` as '-'."""
     if value is None:
         return "-"
-    if isinstance(value, float) and value.is_integer() and abs(value) >= 1000:
-        return f"{value:,.0f}"
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10000:
+    if isinstance(value, bool) or isinstance(value, str):
+        return str(value)
+    if isinstance(value, int):
         return f"{value:,}"
-    return str(value)
+    if value != value or value in (float("inf"), -float("inf")):
+        return str(value)
+    return f"{value:,.{max(decimals, _decimals(value))}f}"
 
 
 def markdown_table(table: dict[str, Any]) -> list[str]:
-    """A kept table's lines: its title in bold, then a Markdown table."""
+    """A kept table's lines: its title in bold, then a Markdown table whose float columns show
+    one number of decimals (the most any of their cells has)."""
+    rows = table["rows"]
+    decimals = [
+        max((_decimals(row[k]) for row in rows if k < len(row)), default=0)
+        for k in range(len(table["columns"]))
+    ]
     lines = [f"**{table['title']}**", ""] if table.get("title") else []
     lines.append("| " + " | ".join(table["columns"]) + " |")
     lines.append("|" + " --- |" * len(table["columns"]))
-    lines += ["| " + " | ".join(cell_text(c) for c in row) + " |" for row in table["rows"]]
+    lines += [
+        "| " + " | ".join(cell_text(c, decimals[k]) for k, c in enumerate(row)) + " |"
+        for row in rows
+    ]
     return lines
 
 

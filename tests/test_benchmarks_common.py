@@ -64,3 +64,9 @@ def test_a_transcribed_record_shows_where_its_figures_come_from() -> None:
     }
     text = results.section(data)
     assert "transcribed from benchmarks/RESULTS.md at abc1234" in text
+
+
+def test_results_md_is_what_the_records_give() -> None:
+    assert results.RESULTS.read_text() == results.render(results.load()), (
+        "benchmarks/RESULTS.md is stale: run python benchmarks/results.py"
+    )
