@@ -21,12 +21,12 @@ from pathlib import Path
 import common
 import numpy as np
 
-from gpnav.atomic import write_json
-from gpnav.config import GpnavConfig, to_dict
-from gpnav.export.bag import export_bag
-from gpnav.grid import GridGeometry
-from gpnav.mapping.local_map import LAYERS, LocalMap
-from gpnav.mapping.mosaic import mosaic_folder
+from gpnav.atomic import write_json  # noqa: E402
+from gpnav.config import GpnavConfig, to_dict  # noqa: E402
+from gpnav.export.bag import export_bag  # noqa: E402
+from gpnav.grid import GridGeometry  # noqa: E402
+from gpnav.mapping.local_map import LAYERS, LocalMap  # noqa: E402
+from gpnav.mapping.mosaic import mosaic_folder  # noqa: E402
 
 
 def write_map_folder(folder: Path, frames: int, seed: int = 0) -> None:

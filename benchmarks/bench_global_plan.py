@@ -17,8 +17,8 @@ import common
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from gpnav.grid import GridGeometry
-from gpnav.planning import global_plan
+from gpnav.grid import GridGeometry  # noqa: E402
+from gpnav.planning import global_plan  # noqa: E402
 
 
 def global_map(size: int, seed: int) -> tuple[np.ndarray, GridGeometry]:

@@ -34,12 +34,12 @@ import common
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from gpnav.config import PlannerConfig, RobotProfile
-from gpnav.grid import GridGeometry
-from gpnav.mapping.local_map import LocalMap
-from gpnav.planning import plan_path
-from gpnav.planning.gridsearch import shortest_grid_path
-from gpnav.planning.rrt_star import planner_grid
+from gpnav.config import PlannerConfig, RobotProfile  # noqa: E402
+from gpnav.grid import GridGeometry  # noqa: E402
+from gpnav.mapping.local_map import LocalMap  # noqa: E402
+from gpnav.planning import plan_path  # noqa: E402
+from gpnav.planning.gridsearch import shortest_grid_path  # noqa: E402
+from gpnav.planning.rrt_star import planner_grid  # noqa: E402
 
 
 def random_map(cells: int, seed: int, resolution_m: float = 0.2) -> LocalMap:
