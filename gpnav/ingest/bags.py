@@ -31,7 +31,7 @@ from gpnav.ingest.attitude import (
 from gpnav.ingest.mcap import check_mcap
 from gpnav.ingest.pointcloud2 import decode_xyz
 from gpnav.ingest.scan import Scan
-from gpnav.ingest.sources import ScanSource, wanted
+from gpnav.ingest.scan_source import ScanSource, wanted
 
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 IMU = "sensor_msgs/msg/Imu"

@@ -25,35 +25,10 @@ from gpnav.errors import InputError
 from gpnav.ingest.attitude import AttitudeOptions
 from gpnav.ingest.files import FileScan, npz_stamp_ns, read_npz, read_pcd
 from gpnav.ingest.scan import Scan
+from gpnav.ingest.scan_source import ScanSource, wanted
 
 BAG_SUFFIXES = {".bag": "ros1", ".db3": "ros2-sqlite3", ".mcap": "ros2-mcap"}
 SCAN_FILE_SUFFIXES = {".pcd", ".npz"}
-
-
-class ScanSource:
-    """A finite, re-iterable sequence of scans from one input.
-
-    ``count`` is the number of frames; ``attitude_source`` says where roll and pitch come from
-    (``"imu:/imu/data"``, ``"imu-gravity:/imu/data"``, ``"odometry:/odom"``,
-    ``"tf:odom->velodyne"``, ``"file"`` or ``"none"``).
-    """
-
-    path: Path
-    kind: str
-    count: int
-    attitude_source: str
-
-    def scans(self, frames: range | None = None) -> Iterator[Scan]:
-        """The scans in input order (``Scan.index`` = frame index), only ``frames`` if given."""
-        raise NotImplementedError
-
-    def describe(self) -> dict[str, Any]:
-        """What the input holds and what gpnav uses from it, for ``gpnav info``."""
-        raise NotImplementedError
-
-
-def wanted(index: int, frames: range | None) -> bool:
-    return frames is None or index in frames
 
 
 class ScanFileSource(ScanSource):
