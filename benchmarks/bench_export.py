@@ -28,10 +28,10 @@ import numpy as np  # noqa: E402
 
 from gpnav.atomic import write_json  # noqa: E402
 from gpnav.config import GpnavConfig, to_dict  # noqa: E402
-from gpnav.export.bag import export_bag  # noqa: E402
 from gpnav.grid import GridGeometry  # noqa: E402
 from gpnav.mapping.local_map import LAYERS, LocalMap  # noqa: E402
-from gpnav.mapping.mosaic import mosaic_folder  # noqa: E402
+from gpnav.runs.export import export_runs  # noqa: E402
+from gpnav.runs.mosaic import mosaic_folder  # noqa: E402
 
 
 def write_map_folder(folder: Path, frames: int, seed: int = 0) -> None:
@@ -72,7 +72,7 @@ def main() -> None:
         times = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            result = export_bag([folder], root / "bag")
+            result = export_runs([folder], root / "bag")
             times.append(time.perf_counter() - t0)
         size_mb = result.mcap.stat().st_size / 1e6
         median = statistics.median(times)

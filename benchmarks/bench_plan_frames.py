@@ -28,12 +28,12 @@ import numpy as np
 
 from gpnav.config import GpnavConfig, LidarConfig
 from gpnav.grid import GridGeometry
-from gpnav.ingest.sample import sample_height
 from gpnav.ingest.scan import Scan
 from gpnav.ingest.writers import write_bag
-from gpnav.mapping.pipeline import map_input
-from gpnav.planning.sequence import plan_frames
+from gpnav.runs.map_run import map_input
+from gpnav.runs.plan_frames import plan_frames
 from gpnav.simulation.lidar import Lidar
+from gpnav.simulation.sample import sample_height
 from gpnav.simulation.terrain import Terrain
 
 STAMP0_NS = 1_700_000_000_000_000_000

@@ -1,4 +1,4 @@
-"""Score the frames of a ``gpnav map`` folder against the true surface (``gpnav map --terrain``).
+"""Score a map frame against the true surface (``gpnav map --terrain``).
 
 Per posed frame, over the cells whose world position lies on the terrain
 (``gpnav.evaluation.accuracy`` places the levelled sensor-frame map in the world):
@@ -10,21 +10,15 @@ Per posed frame, over the cells whose world position lies on the terrain
   0.95 for a calibrated GP);
 - ``cells`` and ``confident_cells``.
 
-The result goes into ``summary.json`` under ``truth``: the terrain, each frame's scores, their
-medians, and the frames that could not be scored (no pose).
+A map run gathers these scores, frame by frame, into its summary under ``truth``.
 """
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from gpnav.atomic import write_json
-from gpnav.errors import InputError
 from gpnav.evaluation.accuracy import true_elevation
 from gpnav.grid import map_to_world_xy
 from gpnav.mapping.local_map import LocalMap
@@ -51,55 +45,3 @@ def score_frame(local_map: LocalMap, terrain: Terrain) -> dict[str, float | int]
         "cells": int(on_terrain.sum()),
         "confident_cells": int(confident.sum()),
     }
-
-
-def _median(values: list[float]) -> float | None:
-    finite = [v for v in values if math.isfinite(v)]
-    return float(np.median(finite)) if finite else None
-
-
-def score_map_folder(
-    map_dir: str | Path, terrain: Terrain, terrain_source: str | None = None
-) -> dict[str, Any]:
-    """Score every frame file of ``map_dir`` and add the scores to its ``summary.json`` under
-    ``truth``; returns that entry. ``InputError`` when no frame has a pose."""
-    map_dir = Path(map_dir)
-    frames: dict[str, dict[str, float | int]] = {}
-    unposed: list[int] = []
-    for f in sorted((map_dir / "frames").glob("frame_*.npz")):
-        local_map = LocalMap.load(f)
-        if local_map.pose is None:
-            unposed.append(local_map.frame_index)
-            continue
-        frames[str(local_map.frame_index)] = score_frame(local_map, terrain)
-    if not frames:
-        raise InputError(
-            "no mapped frame has a pose, so none can be placed on the true terrain", map_dir
-        )
-    truth = {
-        "terrain": terrain_source or terrain.name,
-        "frames": frames,
-        "frames_without_pose": unposed,
-        "median_rmse_m": _median([float(s["rmse_m"]) for s in frames.values()]),
-        "median_rmse_all_m": _median([float(s["rmse_all_m"]) for s in frames.values()]),
-        "median_coverage_2sigma": _median([float(s["coverage_2sigma"]) for s in frames.values()]),
-    }
-    summary_path = map_dir / "summary.json"
-    try:
-        summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    except ValueError as exc:
-        raise InputError(f"unreadable JSON ({type(exc).__name__})", summary_path) from exc
-    summary["truth"] = _json_safe(truth)
-    write_json(summary_path, summary)
-    return summary["truth"]
-
-
-def _json_safe(obj: Any) -> Any:
-    """NaN -> None, so summary.json stays strict JSON."""
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj

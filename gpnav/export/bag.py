@@ -1,6 +1,8 @@
 """``gpnav export``: map, mosaic, plan and trial folders into one ROS2 MCAP bag (rosbags).
 
-What a folder holds decides what is written (a folder may hold several):
+A folder comes as an ``ExportFolder``: the files it holds by kind, found by the folder's owner
+(the run layer knows the layout). What a folder holds decides what is written (it may hold
+several):
 
 - ``frames/frame_NNNNNN.npz`` (``gpnav map``): per frame, at its stamp, ``grid_map`` (GridMap,
   all six layers by name), ``grid`` (foxglove Grid, the same layers as FLOAT32 fields) and
@@ -45,6 +47,23 @@ from gpnav.npzfile import load_npz
 
 NS_PER_S = 1_000_000_000
 Item = tuple[int, str, str, Any]  # (stamp_ns, topic, msgtype, message)
+
+
+@dataclass
+class ExportFolder:
+    """The files of one folder that a bag is made of, by kind (module docstring)."""
+
+    path: Path
+    frames: dict[int, Path] = field(default_factory=dict)  # map frames by index, in order
+    plans: dict[int, Path] = field(default_factory=dict)  # per-frame plans by frame index
+    mosaic: Path | None = None
+    plan: Path | None = None
+    trajectories: dict[int, Path] = field(default_factory=dict)  # by trial, in order
+
+    @property
+    def empty(self) -> bool:
+        """True when the folder holds nothing ``export_bag`` writes."""
+        return not (self.frames or self.plans or self.mosaic or self.plan or self.trajectories)
 
 
 @dataclass
@@ -97,8 +116,12 @@ class _Frames:
     def sensor(self) -> str:
         return self.prefix + "sensor"
 
+    def trial(self, trial: int) -> str:
+        """The name of trial ``trial``'s topics and robot frame."""
+        return f"trial_{trial:03d}"
+
     def robot(self, trial: int) -> str:
-        return f"{self.prefix}trial_{trial:03d}/base_link"
+        return f"{self.prefix}{self.trial(trial)}/base_link"
 
 
 def _waypoints(doc: dict[str, Any], path: Path) -> np.ndarray:
@@ -198,15 +221,17 @@ class _Exporter:
         path: Path,
         topic: str,
         frames: _Frames,
-        frames_dir: Path,
+        map_frames: dict[int, Path],
+        index: int | None = None,
         frame_stamp_ns: int | None = None,
     ) -> Iterator[Item]:
-        """A plan document as a Path at its map frame's stamp (``frame_stamp_ns`` when that
-        frame is exported with it; its tf too otherwise)."""
+        """A plan document (made on frame ``index``, else on the frame it names) as a Path at its
+        map frame's stamp (``frame_stamp_ns`` when that frame is exported with it; its tf too
+        otherwise)."""
         doc = read_json_object(path)
         points = _waypoints(doc, path)
         if frame_stamp_ns is None:
-            stamp_ns = self._plan_stamp(doc, path, frames_dir)
+            stamp_ns = self._plan_stamp(doc, path, map_frames, index)
         else:
             stamp_ns = frame_stamp_ns
         if doc.get("frame") == "world":
@@ -218,16 +243,18 @@ class _Exporter:
                 yield stamp_ns, "/tf", M.TF, self.map_tf(stamp_ns, pose, frames)
         yield stamp_ns, topic, M.PATH, self.build.path(points, stamp_ns, frame_id)
 
-    def _plan_stamp(self, doc: dict[str, Any], path: Path, frames_dir: Path) -> int:
+    def _plan_stamp(
+        self, doc: dict[str, Any], path: Path, map_frames: dict[int, Path], index: int | None
+    ) -> int:
         """The stamp of the map frame a plan was made on: its source file, else the frame of
-        the same index in ``frames_dir``; 0 (and a note) when neither is there."""
+        the same index among ``map_frames``; 0 (and a note) when neither is there."""
         candidates = []
         if isinstance(doc.get("source"), str) and doc["source"].endswith(".npz"):
             candidates.append(Path(doc["source"]))
-        match = re.fullmatch(r"frame_(\d+)", path.stem)
-        index = int(match.group(1)) if match else doc.get("map_frame_index")
-        if isinstance(index, int):
-            candidates.append(frames_dir / f"frame_{index:06d}.npz")
+        if index is None:
+            index = doc.get("map_frame_index")
+        if isinstance(index, int) and index in map_frames:
+            candidates.append(map_frames[index])
         for c in candidates:
             if c.is_file():
                 try:
@@ -249,7 +276,7 @@ class _Exporter:
         v = data.get("v", np.zeros(len(t_ns)))
         w = data.get("w", np.zeros(len(t_ns)))
         robot = frames.robot(trial)
-        name = f"{topic}/trial_{trial:03d}"
+        name = f"{topic}/{frames.trial(trial)}"
         plans = []
         if "plan_t" in data and "plan_waypoints" in data and "plan_offsets" in data:
             offsets = [*np.asarray(data["plan_offsets"], int), len(data["plan_waypoints"])]
@@ -278,51 +305,32 @@ class _Exporter:
         for stamp, points in plans[p:]:
             yield stamp, f"{name}/plan", M.PATH, b.path(points, stamp, frames.world)
 
-    def folder(self, run_dir: Path, name: str, frames: _Frames) -> Iterator[Item]:
+    def folder(self, run: ExportFolder, name: str, frames: _Frames) -> Iterator[Item]:
         """Every message of one folder (module docstring), on topics ``/gpnav/<name>/...``."""
         topic = f"/gpnav/{name}"
-        frames_dir = run_dir / "frames"
-        plan_files = {
-            int(m.group(1)): f
-            for f in sorted((run_dir / "plans").glob("frame_*.json"))
-            if (m := re.fullmatch(r"frame_(\d+)", f.stem))
-        }
+        plan_files = dict(run.plans)
         stamps: Counter[int] = Counter()
-        for f in sorted(frames_dir.glob("frame_*.npz")):
+        for index, f in run.frames.items():
             items = list(self.frame(f, topic, frames))
             stamps[items[0][0]] += 1
             yield from items
-            match = re.fullmatch(r"frame_(\d+)", f.stem)
-            if match and int(match.group(1)) in plan_files:
-                plan = plan_files.pop(int(match.group(1)))
-                yield from self.plan(plan, f"{topic}/plan", frames, frames_dir, items[0][0])
+            if index in plan_files:
+                plan = plan_files.pop(index)
+                yield from self.plan(plan, f"{topic}/plan", frames, run.frames, index, items[0][0])
         shared = sum(n for n in stamps.values() if n > 1)
         if shared:
             self.notes.append(
-                f"{run_dir}: {shared} frames share a stamp with another (e.g. PCD input, which "
+                f"{run.path}: {shared} frames share a stamp with another (e.g. PCD input, which "
                 "has none); a viewer shows only one frame per stamp"
             )
-        for plan in plan_files.values():  # per-frame plans whose frames are elsewhere
-            yield from self.plan(plan, f"{topic}/plan", frames, frames_dir)
-        if (run_dir / "mosaic.npz").is_file():
-            yield from self.mosaic(run_dir / "mosaic.npz", topic, frames)
-        if (run_dir / "plan.json").is_file():
-            yield from self.plan(run_dir / "plan.json", f"{topic}/plan", frames, frames_dir)
-        for f in sorted((run_dir / "trajectories").glob("trial_*.npz")):
-            match = re.fullmatch(r"trial_(\d+)", f.stem)
-            if match:
-                yield from self.trial(f, topic, frames, int(match.group(1)))
-
-
-def exportable(run_dir: Path) -> bool:
-    """True when ``run_dir`` holds anything ``export_bag`` writes."""
-    return (
-        any((run_dir / "frames").glob("frame_*.npz"))
-        or (run_dir / "mosaic.npz").is_file()
-        or (run_dir / "plan.json").is_file()
-        or any((run_dir / "plans").glob("frame_*.json"))
-        or any((run_dir / "trajectories").glob("trial_*.npz"))
-    )
+        for index, plan in plan_files.items():  # per-frame plans whose frames are elsewhere
+            yield from self.plan(plan, f"{topic}/plan", frames, run.frames, index)
+        if run.mosaic is not None:
+            yield from self.mosaic(run.mosaic, topic, frames)
+        if run.plan is not None:
+            yield from self.plan(run.plan, f"{topic}/plan", frames, run.frames)
+        for trial, f in run.trajectories.items():
+            yield from self.trial(f, topic, frames, trial)
 
 
 def _latched_qos() -> list[Any]:
@@ -365,29 +373,23 @@ def _prepare_out(out: Path) -> None:
 
 
 def export_bag(
-    run_dirs: list[str | Path],
+    runs: list[ExportFolder],
     out_dir: str | Path,
     frame_id: str = "gpnav_map",
     world_frame: str = "world",
 ) -> ExportResult:
-    """Write every folder of ``run_dirs`` into the ROS2 MCAP bag folder ``out_dir`` (module
+    """Write every folder of ``runs`` into the ROS2 MCAP bag folder ``out_dir`` (module
     docstring); a bag already at ``out_dir`` is replaced.
 
-    ``InputError`` for a missing folder or one with nothing to export; ``OutputError`` when
+    ``InputError`` for no folder, an empty one or a bad frame id; ``OutputError`` when
     ``out_dir`` cannot be written."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    if not run_dirs:
+    if not runs:
         raise InputError("no folder to export")
-    runs = [Path(p) for p in run_dirs]
     for run in runs:
-        if not run.is_dir():
-            raise InputError("no such folder", run)
-        if not exportable(run):
-            raise InputError(
-                "nothing to export (no frames/, mosaic.npz, plan.json, plans/ or trajectories/)",
-                run,
-            )
+        if run.empty:
+            raise InputError("nothing to export", run.path)
     for name in (frame_id, world_frame):
         if not name or name.startswith("/"):
             raise InputError(f"frame ids must be non-empty and relative, got {name!r}")
@@ -405,7 +407,7 @@ def export_bag(
     try:
         with Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             connections: dict[str, Any] = {}
-            for run, name in zip(runs, run_names(runs), strict=True):
+            for run, name in zip(runs, run_names([r.path for r in runs]), strict=True):
                 prefix = "" if len(runs) == 1 else f"{name}/"
                 frames = _Frames(world_frame, prefix, frame_id)
                 for stamp, topic, msgtype, msg in exporter.folder(run, name, frames):
@@ -426,4 +428,4 @@ def export_bag(
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     mcap = next(out.glob("*.mcap"))
-    return ExportResult(out, mcap, dict(counts), runs, exporter.notes)
+    return ExportResult(out, mcap, dict(counts), [r.path for r in runs], exporter.notes)

@@ -91,17 +91,6 @@ class Mosaic(NamedLayers):
         )
 
 
-def frame_files(map_dir: str | Path) -> list[Path]:
-    """``map_dir/frames/frame_*.npz`` in frame order; ``InputError`` when there are none."""
-    map_dir = Path(map_dir)
-    if not map_dir.is_dir():
-        raise InputError("no such map folder", map_dir)
-    files = sorted((map_dir / "frames").glob("frame_*.npz"))
-    if not files:
-        raise InputError("no map frames (frames/frame_*.npz) in this folder", map_dir)
-    return files
-
-
 MAX_MOSAIC_CELLS = 25_000_000  # 5000 x 5000 cells: 100 MB a float32 layer
 
 
@@ -198,42 +187,3 @@ def fuse_maps(maps: list[LocalMap], resolution_m: float | None = None) -> Mosaic
         frames=[int(m.frame_index) for m in maps],
         sigma_crit_m=sigma_crit,
     )
-
-
-@dataclass
-class MosaicResult:
-    """What ``mosaic_folder`` wrote."""
-
-    mosaic: Mosaic
-    out_dir: Path
-    npz: Path
-    png: Path | None
-
-
-def mosaic_folder(
-    map_dir: str | Path,
-    out_dir: str | Path | None = None,
-    resolution_m: float | None = None,
-    figure: bool = True,
-) -> MosaicResult:
-    """Fuse every frame of the ``gpnav map`` folder ``map_dir`` and write ``mosaic.npz`` (and
-    ``mosaic.png`` with ``figure``) into ``out_dir`` (default ``map_dir/mosaic``).
-
-    ``InputError`` for a folder without frames or a frame without a pose."""
-    files = frame_files(map_dir)
-    maps = []
-    for f in files:
-        m = LocalMap.load(f)
-        if m.pose is None:
-            raise InputError("frame has no pose; a mosaic needs the pose of every frame", f)
-        maps.append(m)
-    mosaic = fuse_maps(maps, resolution_m)
-    out = Path(out_dir) if out_dir is not None else Path(map_dir) / "mosaic"
-    npz = out / "mosaic.npz"
-    mosaic.save(npz)
-    png = None
-    if figure:
-        from gpnav.reporting.mosaic_figure import write_mosaic_figure
-
-        png = write_mosaic_figure(out / "mosaic.png", mosaic)
-    return MosaicResult(mosaic, out, npz, png)

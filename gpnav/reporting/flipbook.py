@@ -14,11 +14,12 @@ import numpy as np
 from gpnav.atomic import read_json_object
 from gpnav.errors import InputError
 from gpnav.mapping.local_map import LocalMap
-from gpnav.planning.writer import goal_to_map, plan_result_from_document
+from gpnav.planning.document import goal_to_map, plan_result_from_document
 from gpnav.reporting.runs import MapRun, RunSet
+from gpnav.runs.folder import RunFolder
 
 if TYPE_CHECKING:
-    from gpnav.reporting.report import ReportBuilder
+    from gpnav.reporting.builder import ReportBuilder
 
 MAX_FRAMES = 120  # at most this many images in a flip-book (evenly spaced over the run)
 FRAME_MS = 250  # display time of each image
@@ -52,7 +53,7 @@ def _frame_image(local_map: LocalMap, doc: dict[str, Any], title: str) -> Any:
     from matplotlib.figure import Figure
     from PIL import Image
 
-    from gpnav.reporting.plan_figure import draw_plan
+    from gpnav.figures.plan_figure import draw_plan
 
     result = plan_result_from_document(doc, local_map)
     goal = doc.get("goal_map")
@@ -77,7 +78,7 @@ def flipbook_gif(run: MapRun, docs: list[dict[str, Any]], at_most: int = MAX_FRA
     for k in chosen:
         doc = docs[k]
         index = int(doc.get("frame_index", doc.get("map_frame_index", -1)))
-        local_map = LocalMap.load(run.path / "frames" / f"frame_{index:06d}.npz")
+        local_map = LocalMap.load(RunFolder(run.path).frame_path(index))
         status = str(doc.get("status", "?"))
         images.append(_frame_image(local_map, doc, f"frame {index}: {status}"))
     if not images:

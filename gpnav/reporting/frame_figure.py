@@ -2,8 +2,8 @@
 (c) slope, (d) uncertainty, (e) flatness, (f) step height, (g) traversability with the uncertainty
 mask, (h) traversability with the RRT* tree and path.
 
-Panels (b)-(g) are ``gpnav.reporting.map_panels``' layer panels and (h) is
-``gpnav.reporting.plan_figure.draw_plan``. The plan of (h) is recomputed with the planner, seeded,
+Panels (b)-(g) are ``gpnav.figures.map_panels``' layer panels and (h) is
+``gpnav.figures.plan_figure.draw_plan``. The plan of (h) is recomputed with the planner, seeded,
 so the tree can be drawn: with the goal and seed of a ``gpnav plan`` run made on the same frame
 when one is given, else towards a goal ``DEFAULT_GOAL_AHEAD_M`` ahead of the robot (outside the
 map, so the sub-goal selection shows). Panel (a) is the ground truth under the map when the
@@ -23,10 +23,11 @@ from gpnav.grid import world_to_map_xy
 from gpnav.mapping.local_map import LocalMap
 from gpnav.reporting import figures as F
 from gpnav.reporting.runs import MapRun, PlanRun, RunSet
+from gpnav.runs.folder import RunFolder
 from gpnav.simulation.terrain import Terrain
 
 if TYPE_CHECKING:
-    from gpnav.reporting.report import ReportBuilder
+    from gpnav.reporting.builder import ReportBuilder
 
 DEFAULT_GOAL_AHEAD_M = 10.0
 
@@ -48,7 +49,7 @@ def pick_frame(run: MapRun, frame: int | None) -> Path | None:
         return None
     if frame is None:
         return run.frame_paths[-1]
-    wanted = run.path / "frames" / f"frame_{frame:06d}.npz"
+    wanted = RunFolder(run.path).frame_path(frame)
     return wanted if wanted in run.frame_paths else None
 
 
@@ -103,8 +104,8 @@ def draw_frame_figure(
     sigma_crit_m: float,
 ) -> None:
     """Lay the eight panels out on ``fig`` (2 x 4)."""
-    from gpnav.reporting.map_panels import PANELS, draw_layer
-    from gpnav.reporting.plan_figure import draw_plan
+    from gpnav.figures.map_panels import PANELS, draw_layer
+    from gpnav.figures.plan_figure import draw_plan
 
     axes = fig.subplots(2, 4).ravel()
     if terrain is not None and local_map.pose is not None:

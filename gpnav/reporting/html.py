@@ -18,7 +18,7 @@ from gpnav.reporting.runs import RunSet
 from gpnav.reporting.tables import Table, to_markdown
 
 if TYPE_CHECKING:
-    from gpnav.reporting.report import Section
+    from gpnav.reporting.builder import Section
 
 CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1150px; margin: 2em auto; color: #222;

@@ -9,20 +9,20 @@ comparison, the Fig. 2-5 style figures and the stage-time distributions, and wri
 
 from __future__ import annotations
 
-import io
 from collections import defaultdict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gpnav import __version__
-from gpnav.atomic import write_bytes, write_json, write_text, write_with
+from gpnav.atomic import write_json, write_text
 from gpnav.config import RobotProfile
 from gpnav.errors import InputError
 from gpnav.reporting import figures as F
+from gpnav.reporting.builder import ReportBuilder, Section
 from gpnav.reporting.runs import (
     RunSet,
     TrialRun,
@@ -30,35 +30,11 @@ from gpnav.reporting.runs import (
     discover_runs,
     load_runs,
 )
-from gpnav.reporting.tables import Table, method_comparison, table_one, write_table
+from gpnav.reporting.tables import Table, method_comparison, table_one
 from gpnav.simulation.terrain import Terrain
 
-DPI = 130
 # the paper's order, with the per-frame plans after the map frame
 SECTION_ORDER = ("Tables", "Fig. 2", "Fig. 3", "Plans along", "Fig. 4", "Fig. 5", "Time")
-
-
-@dataclass
-class FigureItem:
-    """A rendered figure: file stem, caption and the image bytes embedded in the HTML (a PNG,
-    or another ``suffix``: the flip-book's GIF)."""
-
-    name: str
-    title: str
-    caption: str
-    png: bytes
-    suffix: str = "png"
-    files: str = "png|.pdf"  # the files written, as the HTML names them: figures/NAME.<files>
-
-
-@dataclass
-class Section:
-    """A report section: its figures, tables and notes (what was skipped and why)."""
-
-    title: str
-    figures: list[FigureItem] = field(default_factory=list)
-    tables: list[Table] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -74,57 +50,6 @@ class ReportResult:
     runs: list[Path]
 
 
-class ReportBuilder:
-    """Collects sections and writes each figure (PNG + PDF) as it is made."""
-
-    def __init__(self, out_dir: Path) -> None:
-        from matplotlib.figure import Figure
-
-        self._figure_cls = Figure
-        self.out_dir = out_dir
-        self.sections: list[Section] = []
-        self.figure_paths: list[Path] = []
-        self.table_paths: list[Path] = []
-
-    def section(self, title: str) -> Section:
-        s = Section(title)
-        self.sections.append(s)
-        return s
-
-    def new_figure(self, width_in: float, height_in: float) -> Any:
-        return self._figure_cls(figsize=(width_in, height_in), layout="constrained")
-
-    def add_figure(self, section: Section, fig: Any, name: str, title: str, caption: str) -> None:
-        """Save ``fig`` as figures/NAME.png and .pdf and add it to ``section``."""
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=DPI)
-        png = buf.getvalue()
-        png_path = self.out_dir / "figures" / f"{name}.png"
-        pdf_path = png_path.with_suffix(".pdf")
-        write_bytes(png_path, png)
-        fig.set_layout_engine("none")  # keep the layout the PNG got; do not solve it again
-        write_with(pdf_path, lambda tmp: fig.savefig(tmp, format="pdf"))
-        self.figure_paths += [png_path, pdf_path]
-        section.figures.append(FigureItem(name, title, caption, png))
-
-    def add_image(
-        self, section: Section, data: bytes, name: str, title: str, caption: str, suffix: str
-    ) -> None:
-        """Save ready-made image bytes as figures/NAME.SUFFIX and add them to ``section``."""
-        path = self.out_dir / "figures" / f"{name}.{suffix}"
-        write_bytes(path, data)
-        self.figure_paths.append(path)
-        section.figures.append(FigureItem(name, title, caption, data, suffix, suffix))
-
-    def add_table(self, section: Section, table: Table) -> None:
-        self.table_paths += write_table(table, self.out_dir / "tables")
-        section.tables.append(table)
-
-    @property
-    def skipped(self) -> list[str]:
-        return [f"{s.title}: {n}" for s in self.sections for n in s.notes]
-
-
 def resolve_terrain(spec: str | Path | None) -> Terrain | None:
     """A terrain from an environment name (A, B), ``sample`` (the sample data's terrain) or a
     terrain file (DEM or mesh, via the loaders); None for None."""
@@ -132,7 +57,7 @@ def resolve_terrain(spec: str | Path | None) -> Terrain | None:
         return None
     text = str(spec)
     if text.lower() == "sample":
-        from gpnav.ingest.sample import sample_terrain
+        from gpnav.simulation.sample import sample_terrain
 
         return sample_terrain()
     if text.upper() in ("A", "B"):

@@ -1,12 +1,8 @@
 """Run folders written by ``gpnav map``, ``gpnav plan`` and ``gpnav trial``, read for reports.
 
-A folder is recognised by what it holds:
-
-- trial run: ``trials.csv`` (one row a trial), optional ``summary.json`` and ``trajectories/``;
-- map run: ``summary.json`` beside a ``frames/`` folder of ``frame_NNNNNN.npz`` (and, after
-  `gpnav plan --frames`, ``plans/frame_NNNNNN.json`` and ``plans/summary.json``);
-- plan run: ``plan.json``.
-
+A folder is recognised by what it holds (``gpnav.runs.folder``): a trial run (``trials.csv``,
+optional ``summary.json`` and ``trajectories/``), a map run (``summary.json`` beside
+``frames/``, and after `gpnav plan --frames` its per-frame plans) or a plan run (``plan.json``).
 Anything else is no gpnav run and raises ``InputError``. Reading is tolerant of missing optional
 parts (a trial folder without trajectories still gives its table rows); what a figure needs and a
 folder lacks is left to the report to name.
@@ -23,8 +19,9 @@ import numpy as np
 
 from gpnav.atomic import read_json_object
 from gpnav.errors import InputError
-from gpnav.evaluation.runner import read_trials_csv
 from gpnav.npzfile import load_npz
+from gpnav.runs.folder import RunFolder
+from gpnav.runs.tables import read_trials_csv
 
 DEFAULT_METHOD = "gp-rrt"
 DEFAULT_LOCALIZATION = "gt"
@@ -112,34 +109,23 @@ def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
     path = Path(path)
     if not path.is_dir():
         raise InputError("no such run folder", path)
-    trials_csv = path / "trials.csv"
-    if trials_csv.is_file():
-        summary = (
-            read_json_object(path / "summary.json") if (path / "summary.json").is_file() else {}
-        )
-        traj_dir = path / "trajectories"
-        trajectories: dict[int, Path] = {}
-        if traj_dir.is_dir():
-            for f in sorted(traj_dir.glob("trial_*.npz")):
-                try:
-                    trajectories[int(f.stem.split("_")[-1])] = f
-                except ValueError:
-                    continue
-        return TrialRun(path, read_trials_csv(trials_csv), summary, trajectories)
-    frames = path / "frames"
-    if (path / "summary.json").is_file() and frames.is_dir():
-        plans = path / "plans"
+    folder = RunFolder(path)
+    kind = folder.kind()
+    if kind == "trial":
+        summary = folder.summary() if folder.summary_path.is_file() else {}
+        rows = read_trials_csv(folder.trials_csv)
+        return TrialRun(path, rows, summary, folder.trajectories())
+    if kind == "map":
+        plans = folder.plans_summary_path
         return MapRun(
             path,
-            read_json_object(path / "summary.json"),
-            sorted(frames.glob("frame_*.npz")),
-            sorted(plans.glob("frame_*.json")),
-            read_json_object(plans / "summary.json")
-            if (plans / "summary.json").is_file()
-            else None,
+            folder.summary(),
+            folder.frame_files(),
+            folder.plan_files(),
+            read_json_object(plans) if plans.is_file() else None,
         )
-    if (path / "plan.json").is_file():
-        return PlanRun(path, read_json_object(path / "plan.json"))
+    if kind == "plan":
+        return PlanRun(path, read_json_object(folder.plan_json))
     raise InputError(
         "not a gpnav run folder (no trials.csv, plan.json, or summary.json with frames/)", path
     )
@@ -147,11 +133,7 @@ def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
 
 def is_run_folder(path: Path) -> bool:
     """True when ``path`` looks like a folder ``load_run`` reads."""
-    return path.is_dir() and (
-        (path / "trials.csv").is_file()
-        or (path / "plan.json").is_file()
-        or ((path / "summary.json").is_file() and (path / "frames").is_dir())
-    )
+    return RunFolder(path).kind() is not None
 
 
 def discover_runs(root: str | Path) -> list[Path]:

@@ -3,7 +3,6 @@ length over the oracle's against each swept parameter, one line per task and met
 
 from __future__ import annotations
 
-import csv
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -11,37 +10,22 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gpnav.errors import InputError
-from gpnav.evaluation.runner import parse_cell
-from gpnav.evaluation.sweep import SWEEP_COLUMNS
 from gpnav.reporting import figures as F
+from gpnav.runs.folder import RunFolder
+from gpnav.runs.tables import read_sweep_csv
 
 if TYPE_CHECKING:
-    from gpnav.reporting.report import ReportBuilder
+    from gpnav.reporting.builder import ReportBuilder
 
 
 def is_sweep_folder(path: Path) -> bool:
-    return (Path(path) / "sweep.csv").is_file()
+    return RunFolder(path).is_sweep
 
 
 def split_sweeps(paths: list[Path]) -> tuple[list[Path], list[Path]]:
     """(sweep folders, the other run folders) of ``paths``."""
     sweeps = [p for p in paths if is_sweep_folder(p)]
     return sweeps, [p for p in paths if not is_sweep_folder(p)]
-
-
-def read_sweep_csv(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
-    """The grid's keys and the rows of a ``sweep.csv``; ``InputError`` for a foreign file."""
-    try:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = [{k: parse_cell(v or "") for k, v in r.items() if k} for r in reader]
-            columns = list(reader.fieldnames or [])
-    except (OSError, csv.Error, UnicodeDecodeError) as exc:
-        raise InputError(f"unreadable CSV ({type(exc).__name__})", path) from exc
-    if columns[-len(SWEEP_COLUMNS) :] != list(SWEEP_COLUMNS):
-        raise InputError("not a gpnav sweep.csv (its last columns are not the sweep's)", path)
-    return columns[: -len(SWEEP_COLUMNS)], rows
 
 
 def _line_label(row: dict[str, Any]) -> str:
@@ -61,7 +45,7 @@ def sweep_section(b: ReportBuilder, sweeps: list[Path]) -> None:
     over the oracle's. With several parameters, each point is the mean over the others."""
     for folder in sweeps:
         sec = b.section(f"Sweep {folder.name}")
-        keys, rows = read_sweep_csv(folder / "sweep.csv")
+        keys, rows = read_sweep_csv(RunFolder(folder).sweep_csv)
         if not rows or not keys:
             sec.notes.append(f"{folder}: no combination or no swept parameter in sweep.csv")
             continue

@@ -31,10 +31,11 @@ def export(
 
     The bag folder (metadata.yaml + one .mcap) holds GridMap, foxglove Grid and OccupancyGrid
     per map frame, Path per plan, Odometry and tf for trials, message definitions embedded."""
-    from gpnav.export.bag import export_bag
+    from gpnav.runs.export import export_runs
+    from gpnav.runs.folder import REPORTS
 
-    out_dir = out if out is not None else Path("reports") / f"bag-{run_dirs[0].resolve().name}"
-    result = export_bag(run_dirs, out_dir, frame_id=frame_id, world_frame=world_frame)
+    out_dir = out if out is not None else REPORTS / f"bag-{run_dirs[0].resolve().name}"
+    result = export_runs(run_dirs, out_dir, frame_id=frame_id, world_frame=world_frame)
     for note in result.notes:
         err_console.print(f"gpnav: warning: {note}", markup=False)
     console.print(

@@ -69,7 +69,9 @@ def map_command(
     from rich.table import Table
 
     from gpnav.config import load_config
-    from gpnav.mapping.pipeline import map_input
+    from gpnav.errors import InputError
+    from gpnav.runs.folder import REPORTS
+    from gpnav.runs.map_run import map_input
 
     selection = parse_frames(frames)
     cfg = load_config(config)
@@ -78,7 +80,7 @@ def map_command(
         from gpnav.simulation.loaders import load_terrain
 
         truth = load_terrain(terrain)
-    out_dir = Path(out) if out is not None else Path("reports") / f"map-{_input_stem(input)}"
+    out_dir = Path(out) if out is not None else REPORTS / f"map-{_input_stem(input)}"
     with progress_bar("mapping") as progress:
         result = map_input(
             input,
@@ -89,6 +91,8 @@ def map_command(
             figures=figures,
             force=force,
             progress=progress,
+            terrain=truth,
+            terrain_source=terrain,
         )
     console.print(
         f"[bold]{result.out_dir}[/bold]: {len(result.written)} frames mapped, "
@@ -102,9 +106,12 @@ def map_command(
             table.add_row(stage, f"{stats['median_s'] * 1e3:.1f}", f"{stats['p95_s'] * 1e3:.1f}")
         console.print(table)
     if truth is not None:
-        from gpnav.evaluation.map_truth import score_map_folder
-
-        scores = score_map_folder(result.out_dir, truth, terrain)
+        scores = result.truth
+        if scores is None:
+            raise InputError(
+                "no mapped frame has a pose, so none can be placed on the true terrain",
+                result.out_dir,
+            )
         console.print(
             f"against {terrain}: {len(scores['frames'])} frames scored, median elevation RMSE "
             f"{_fmt(scores['median_rmse_m'], 3)} m (confident cells), "

@@ -31,7 +31,7 @@ def mosaic(
 
     Frames are fused by the GP's variance (inverse-variance weights) into mosaic.npz (elevation,
     variance, traversability, frames per cell, origin, resolution) and mosaic.png."""
-    from gpnav.mapping.mosaic import mosaic_folder
+    from gpnav.runs.mosaic import mosaic_folder
 
     result = mosaic_folder(map_dir, out, resolution_m=resolution, figure=figure)
     m = result.mosaic

@@ -88,7 +88,8 @@ def plan(
     if selection is not None:
         _plan_frames(input, goal_xy, cfg, selection, out, seed, figures, force, topic)
         return
-    from gpnav.planning.run import plan_input
+    from gpnav.runs.folder import RunFolder
+    from gpnav.runs.plans import plan_input
 
     run = plan_input(input, goal_xy, cfg, out_dir=out, frame=frame, seed=seed)
     r = run.result
@@ -99,7 +100,7 @@ def plan(
         f"{r.tree_size} nodes, {len(r.frontier_nodes)} frontier, {len(r.edge_nodes)} edge, "
         f"{r.iterations} iterations in {r.time_s * 1e3:.0f} ms (seed {r.seed})"
     )
-    console.print(f"wrote {run.plan_json} and {run.out_dir / 'plan.png'}", markup=False)
+    console.print(f"wrote {run.plan_json} and {RunFolder(run.out_dir).plan_png}", markup=False)
     if not r.ok:
         raise typer.Exit(1)
 
@@ -118,13 +119,13 @@ def _plan_frames(
     """`gpnav plan --frames`: one library call, a progress bar, a table of what it gave."""
     from rich.table import Table
 
-    from gpnav.planning.run import is_map_folder
-    from gpnav.planning.sequence import plan_frames
+    from gpnav.runs.folder import REPORTS, RunFolder
+    from gpnav.runs.plan_frames import plan_frames
     from gpnav_cli.commands.map import _input_stem
 
-    scan_input = input is not None and input.exists() and not is_map_folder(input)
+    scan_input = input is not None and input.exists() and not RunFolder(input).is_map
     if out is None and scan_input:
-        out = Path("reports") / f"map-{_input_stem(str(input))}"  # where gpnav map puts it
+        out = REPORTS / f"map-{_input_stem(str(input))}"  # where gpnav map puts it
     with progress_bar("map + plan" if scan_input else "planning") as progress:
         run = plan_frames(
             input,

@@ -33,10 +33,12 @@ def sweep(
 ) -> None:
     """Run every combination of the sweep's grid; a rerun finishes what is missing."""
     from gpnav.evaluation.backends import make_backend
-    from gpnav.evaluation.sweep import load_sweep, run_sweep
+    from gpnav.evaluation.sweep import load_sweep
+    from gpnav.runs.folder import REPORTS
+    from gpnav.runs.sweep import run_sweep
 
     plan = load_sweep(sweep_file)
-    out_dir = out or Path("reports") / f"sweep-{sweep_file.stem}"
+    out_dir = out or REPORTS / f"sweep-{sweep_file.stem}"
     combos = len(plan.combinations())
     description = f"sweep {sweep_file.stem}: {combos} combinations"
     with make_backend(backend, workers, address) as pool:

@@ -118,7 +118,8 @@ def trial(
 def _run_method(
     scenario: Scenario, method: str, out_dir: Path, n: int, seed: int, pool: Backend, record: bool
 ) -> None:
-    from gpnav.evaluation.runner import run_trials
+    from gpnav.runs.folder import RunFolder
+    from gpnav.runs.trials import run_trials
 
     description = f"trials {scenario.where} {scenario.label} {method}"
     with progress_bar(description, n, persistent=True) as progress:
@@ -145,4 +146,5 @@ def _run_method(
         + f", max roll {fmt('max_roll')} rad, max pitch {fmt('max_pitch')} rad",
         markup=False,
     )
-    console.print(f"wrote {out_dir / 'trials.csv'} and {out_dir / 'summary.json'}", markup=False)
+    folder = RunFolder(out_dir)
+    console.print(f"wrote {folder.trials_csv} and {folder.summary_path}", markup=False)

@@ -11,9 +11,11 @@ from test_trial import GOAL, START, gentle, small_cfg
 from typer.testing import CliRunner
 
 from gpnav.evaluation.backends import LocalBackend, RayBackend, ray_init_options
-from gpnav.evaluation.runner import read_trials_csv, run_trials, trajectory_path
 from gpnav.evaluation.scenario import Scenario
 from gpnav.evaluation.trial import WALL_CLOCK_KEYS
+from gpnav.runs.folder import RunFolder
+from gpnav.runs.tables import read_trials_csv
+from gpnav.runs.trials import run_trials
 from gpnav.simulation.terrain import Terrain
 from gpnav_cli.main import app
 
@@ -55,7 +57,7 @@ def test_ray_backend_gives_the_local_pools_rows_and_resumes(local_run, tmp_path)
             assert run.ran == [0, 1]
             rows = read_trials_csv(out / "trials.csv")
             assert _simulated(rows) == _simulated(read_trials_csv(local_run / "trials.csv"))
-            trajectory_path(out, 1).unlink()
+            RunFolder(out).trajectory_path(1).unlink()
             again = run_trials(_scenario(), 2, out, seed=11, backend=pool)
             assert again.ran == [1] and again.skipped == [0]
             assert _simulated(read_trials_csv(out / "trials.csv")) == _simulated(rows)

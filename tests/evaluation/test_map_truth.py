@@ -13,10 +13,10 @@ from typer.testing import CliRunner
 
 from gpnav.evaluation.map_truth import score_frame
 from gpnav.grid import GridGeometry, map_to_world_xy
-from gpnav.ingest.sample import sample_terrain
 from gpnav.ingest.scan import Scan
 from gpnav.ingest.writers import write_npz_scan
 from gpnav.mapping.local_map import LAYERS, LocalMap
+from gpnav.simulation.sample import sample_terrain
 from gpnav.simulation.terrain import Terrain
 from gpnav_cli.main import app
 

@@ -9,8 +9,8 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from gpnav.evaluation.runner import trajectory_path
 from gpnav.grid import GridGeometry
+from gpnav.runs.folder import RunFolder
 from gpnav.simulation.terrain import Terrain
 from gpnav_cli.main import app
 
@@ -62,12 +62,14 @@ def test_a_two_by_one_sweep_writes_two_rows_and_resumes(sweep_file, tmp_path):
     folders = sorted(p.parent for p in out.glob("*/*/trials.csv"))
     assert len(folders) == 2
     # An ordinary trial folder: the second combination drove for its 2 s timeout.
-    with np.load(trajectory_path(folders[1], 0)) as npz:
+    with np.load(RunFolder(folders[1]).trajectory_path(0)) as npz:
         assert npz["t"][-1] == pytest.approx(2.0, abs=0.06)
     again = CliRunner().invoke(app, args)
     assert again.exit_code == 0 and "2 already complete" in again.output
     assert _rows(out / "sweep.csv") == rows
-    trajectory_path(folders[0], 0).unlink()  # a lost trial is run again, with the same result
+    RunFolder(folders[0]).trajectory_path(
+        0
+    ).unlink()  # a lost trial is run again, with the same result
     third = CliRunner().invoke(app, args)
     assert third.exit_code == 0 and "1 already complete), 1 trials run" in third.output
     timing = ("wall_time_s",)

@@ -11,10 +11,12 @@ import torch
 from typer.testing import CliRunner
 
 from gpnav.config import GpnavConfig, TrialConfig, merge
-from gpnav.evaluation.runner import read_trials_csv, run_trials, trajectory_path, write_trials_csv
 from gpnav.evaluation.scenario import Scenario
 from gpnav.evaluation.trial import WALL_CLOCK_KEYS
 from gpnav.grid import GridGeometry
+from gpnav.runs.folder import RunFolder
+from gpnav.runs.tables import read_trials_csv, write_trials_csv
+from gpnav.runs.trials import run_trials
 from gpnav.simulation.localization import Localization
 from gpnav.simulation.terrain import Terrain
 from gpnav_cli.main import app
@@ -70,7 +72,7 @@ def test_short_trials_reach_the_goal_and_write_three_outputs(run_dir):
     assert summary["config"]["trial"]["localization"] == "gt"
     assert summary["gpnav_version"] and summary["method"] == "gp-rrt"
     assert summary["metrics"]["v_avg"]["n"] == 2
-    with np.load(trajectory_path(out, 0)) as npz:
+    with np.load(RunFolder(out).trajectory_path(0)) as npz:
         assert {"t", "x", "y", "z", "roll", "pitch", "yaw", "v", "w"} <= set(npz.files)
         assert npz["plan_waypoints"].shape[1] == 3 and len(npz["plan_t"]) == rows[0]["plans"]
         end = np.array([npz["x"][-1], npz["y"][-1]])
@@ -83,7 +85,7 @@ def test_resume_reruns_only_missing_trials_with_the_same_results(run_dir, tmp_pa
     copy = tmp_path / "resume"
     shutil.copytree(out, copy)
     rows = read_trials_csv(copy / "trials.csv")
-    trajectory_path(copy, 0).unlink()  # trial 0 lost its trajectory
+    RunFolder(copy).trajectory_path(0).unlink()  # trial 0 lost its trajectory
     write_trials_csv(copy / "trials.csv", [rows[0]])  # trial 1 lost its row
     again = run_trials(scenario(), 2, copy, seed=5)
     assert again.ran == [0, 1] and again.skipped == []
@@ -224,13 +226,13 @@ def test_a_folder_of_trials_on_another_terrain_is_not_resumed(tmp_path) -> None:
     import pytest
 
     from gpnav.errors import ConfigError
-    from gpnav.evaluation.runner import _check_resumable
+    from gpnav.runs.trials import _check_resumable
 
     header = {"env": "dem", "terrain": "/data/dem.npz", "terrain_apron_m": 0.0, "seed": 0}
     (tmp_path / "summary.json").write_text(json.dumps(header))
-    _check_resumable(tmp_path, header)
+    _check_resumable(RunFolder(tmp_path), header)
     with pytest.raises(ConfigError, match="terrain_apron_m differs"):
-        _check_resumable(tmp_path, {**header, "terrain_apron_m": 6.0})
+        _check_resumable(RunFolder(tmp_path), {**header, "terrain_apron_m": 6.0})
 
 
 def test_looks_between_plans_keep_a_clear_path_and_can_be_turned_off() -> None:

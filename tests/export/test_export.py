@@ -17,11 +17,13 @@ from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
 from gpnav.atomic import write_json, write_npz
-from gpnav.export.bag import export_bag
 from gpnav.grid import GridGeometry, map_to_world_xy
 from gpnav.mapping.local_map import LAYERS, LocalMap
+from gpnav.planning.document import plan_document
 from gpnav.planning.rrt_star import PlanResult
-from gpnav.planning.writer import plan_document, write_plan
+from gpnav.runs.export import export_runs
+from gpnav.runs.folder import RunFolder
+from gpnav.runs.plans import write_plan
 from gpnav_cli.main import app
 
 runner = CliRunner()
@@ -90,7 +92,10 @@ def folders(tmp_path_factory) -> dict[str, Path]:
         write_json(map_dir / "plans" / f"frame_{m.frame_index:06d}.json", doc)
     plan_dir = root / "plan-asym"
     source = map_dir / "frames" / "frame_000000.npz"
-    write_plan(plan_dir, plan_result(path_map), maps[0], (2.0, -1.0), "world", source=str(source))
+    plan = plan_result(path_map)
+    doc = plan_document(plan, maps[0], (2.0, -1.0), "world", source=str(source))
+    plan_run = RunFolder(plan_dir)
+    write_plan(plan_run.plan_json, doc, maps[0], plan, figure=plan_run.plan_png)
     trial_dir = root / "trial-x"
     t = np.arange(0.0, 2.0, 0.05)
     trajectory = {
@@ -119,7 +124,7 @@ def folders(tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def bag(folders) -> Path:
     out = folders["root"] / "bag"
-    result = export_bag([folders["map"], folders["plan"], folders["trial"]], out)
+    result = export_runs([folders["map"], folders["plan"], folders["trial"]], out)
     assert (out / "metadata.yaml").is_file() and result.mcap.suffix == ".mcap"
     assert result.notes == []
     return out
@@ -319,8 +324,8 @@ def test_mcap_ros2_decoder_reads_the_embedded_definitions(folders, bag) -> None:
 
 def test_single_folder_keeps_plain_frame_ids_and_replaces_an_old_bag(folders, tmp_path) -> None:
     out = tmp_path / "bag"
-    export_bag([folders["map"]], out, frame_id="elevation_map", world_frame="odom")
-    export_bag([folders["map"]], out, frame_id="elevation_map", world_frame="odom")  # replaced
+    export_runs([folders["map"]], out, frame_id="elevation_map", world_frame="odom")
+    export_runs([folders["map"]], out, frame_id="elevation_map", world_frame="odom")  # replaced
     msgs = read_all(out)
     assert {m.header.frame_id for _, m in msgs["/gpnav/map_asym/grid_map"]} == {"elevation_map"}
     assert {m.transforms[0].header.frame_id for _, m in msgs["/tf"]} == {"odom"}
@@ -380,7 +385,7 @@ def test_frames_sharing_a_stamp_are_exported_with_a_note(tmp_path) -> None:
         m = make_frame(i, POSES[0])
         m.stamp_ns = 0  # as from PCD files, which carry no stamp
         m.save(tmp_path / "run" / "frames" / f"frame_{i:06d}.npz")
-    result = export_bag([tmp_path / "run"], tmp_path / "bag")
+    result = export_runs([tmp_path / "run"], tmp_path / "bag")
     assert result.topics["/gpnav/run/grid_map"] == 2
     [note] = result.notes
     assert "2 frames share a stamp" in note
@@ -406,7 +411,7 @@ def test_a_broken_plan_json_exits_2_with_one_line(tmp_path, doc, problem) -> Non
 def test_folders_of_the_same_name_get_their_own_topics_and_frames(tmp_path) -> None:
     for parent in ("a", "b"):
         make_frame(0, POSES[0]).save(tmp_path / parent / "map" / "frames" / "frame_000000.npz")
-    result = export_bag([tmp_path / "a" / "map", tmp_path / "b" / "map"], tmp_path / "bag")
+    result = export_runs([tmp_path / "a" / "map", tmp_path / "b" / "map"], tmp_path / "bag")
     assert result.topics["/gpnav/map/grid_map"] == result.topics["/gpnav/map_2/grid_map"] == 1
     children = {m.transforms[0].child_frame_id for _, m in read_all(tmp_path / "bag")["/tf"]}
     assert children == {"map/gpnav_map", "map_2/gpnav_map"}

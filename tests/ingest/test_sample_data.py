@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gpnav.ingest.sample import SAMPLE_POSES, sample_scans, write_sample
 from gpnav.ingest.sources import open_source
+from gpnav.simulation.sample import SAMPLE_POSES, sample_scans, write_sample
 
 SAMPLE = Path(__file__).resolve().parents[2] / "data" / "sample"
 INPUTS = ["sample.bag", "sample_mcap", "pcd", "npz"]

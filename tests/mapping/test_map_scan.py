@@ -14,10 +14,10 @@ from gpnav.evaluation.accuracy import (
 )
 from gpnav.grid import GridGeometry, map_to_world_xy
 from gpnav.ingest.preprocess import preprocess
-from gpnav.ingest.sample import sample_terrain
 from gpnav.mapping.local_map import LAYERS, OPTIONAL_LAYERS, LocalMap
 from gpnav.mapping.pipeline import map_points, map_scan
 from gpnav.mapping.sgp import SGPElevationMap
+from gpnav.simulation.sample import sample_terrain
 from gpnav.simulation.terrain import Terrain
 
 # The fixture's poses tilt the sensor freely over the ground, which a robot standing on it

@@ -11,13 +11,14 @@ from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
 from gpnav.config import GpnavConfig
-from gpnav.export.bag import export_bag
 from gpnav.export.messages import from_grid_map_order
 from gpnav.grid import GridGeometry, map_to_world_xy
-from gpnav.ingest.sample import sample_height
 from gpnav.mapping.local_map import LAYERS, LocalMap
-from gpnav.mapping.mosaic import Mosaic, fuse_maps, mosaic_folder
-from gpnav.mapping.pipeline import map_input
+from gpnav.mapping.mosaic import Mosaic, fuse_maps
+from gpnav.runs.export import export_runs
+from gpnav.runs.map_run import map_input
+from gpnav.runs.mosaic import mosaic_folder
+from gpnav.simulation.sample import sample_height
 from gpnav_cli.main import app
 
 SAMPLE_NPZ = Path(__file__).resolve().parents[2] / "data" / "sample" / "npz"
@@ -100,7 +101,7 @@ def test_export_of_a_mosaic_folder_is_in_the_world_frame(tmp_path) -> None:
     maps = [frame_of(plane, pose, 0.001, index=3), frame_of(plane, pose + [2, 1, 0, 0, 0, 0], 0.01)]
     fuse_maps(maps).save(tmp_path / "mosaic" / "mosaic.npz")
     m = Mosaic.load(tmp_path / "mosaic" / "mosaic.npz")
-    export_bag([tmp_path / "mosaic"], tmp_path / "bag")
+    export_runs([tmp_path / "mosaic"], tmp_path / "bag")
     with AnyReader([tmp_path / "bag"]) as reader:
         [(con, stamp, raw)] = [
             x for x in reader.messages() if x[0].topic == "/gpnav/mosaic/grid_map"
@@ -156,12 +157,12 @@ def test_empty_folder_and_unwritable_out_exit_2_with_one_line(tmp_path) -> None:
 
 
 def test_real_map_plan_and_mosaic_folders_export_together(sample_map_dir, tmp_path) -> None:
-    from gpnav.planning.run import plan_input
+    from gpnav.runs.plans import plan_input
 
     cfg = GpnavConfig()
     plan = plan_input(sample_map_dir, (3.0, 2.0), cfg, out_dir=tmp_path / "plan", seed=0)
     mosaic_folder(sample_map_dir, tmp_path / "mosaic", figure=False)
-    result = export_bag([sample_map_dir, tmp_path / "plan", tmp_path / "mosaic"], tmp_path / "bag")
+    result = export_runs([sample_map_dir, tmp_path / "plan", tmp_path / "mosaic"], tmp_path / "bag")
     name = result.runs[0].resolve().name.replace("-", "_")
     assert result.topics[f"/gpnav/{name}/grid_map"] == 4 and result.notes == []
     frames = sorted((sample_map_dir / "frames").glob("*.npz"))

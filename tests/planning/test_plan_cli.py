@@ -96,9 +96,9 @@ def test_no_map_folder_under_reports_exits_2(tmp_path, monkeypatch) -> None:
 def test_plan_from_scan_equals_plan_from_its_saved_map(tmp_path) -> None:
     pytest.importorskip("gpnav.mapping.pipeline")
     from gpnav.config import load_config
-    from gpnav.ingest.sample import sample_scans
     from gpnav.ingest.writers import write_npz_scan
-    from gpnav.mapping.pipeline import map_input
+    from gpnav.runs.map_run import map_input
+    from gpnav.simulation.sample import sample_scans
 
     config = tmp_path / "fast.yaml"
     config.write_text(

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gpnav.evaluation.runner import FIRST_COLUMNS
 from gpnav.grid import GridGeometry
 from gpnav.mapping.local_map import LocalMap
+from gpnav.runs.tables import FIRST_COLUMNS
 
 COLUMNS = [  # as the runner writes trials.csv: its first columns, then the rest
     *FIRST_COLUMNS,

@@ -26,10 +26,10 @@ def real_reports(tmp_path_factory) -> Path:
     import torch
 
     from gpnav.config import GpnavConfig, merge
-    from gpnav.evaluation.runner import run_trials
     from gpnav.evaluation.scenario import Scenario
-    from gpnav.ingest.sample import sample_terrain
-    from gpnav.mapping.pipeline import map_input
+    from gpnav.runs.map_run import map_input
+    from gpnav.runs.trials import run_trials
+    from gpnav.simulation.sample import sample_terrain
 
     torch.set_num_threads(1)
     if not SAMPLE_NPZ.is_dir():

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from gpnav.atomic import write_with
+from gpnav.figures.map_panels import PANELS
 from gpnav.mapping.local_map import LocalMap
 from gpnav.planning.rrt_star import PlanResult
-from gpnav.reporting.map_panels import PANELS
 
 
 def draw_plan(ax, local_map: LocalMap, result: PlanResult, goal_xy=None) -> None:

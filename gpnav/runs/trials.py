@@ -3,8 +3,7 @@ interrupted run resumes.
 
 Outputs in ``out_dir`` (each written atomically):
 
-- ``trials.csv``: one row a trial (``trial``, ``seed``, ``success``, ``end_reason``, ``time_s``,
-  ``v_avg``, ``path_length``, ``max_roll``, ``max_pitch``, ``replans``, then the rest), sorted by
+- ``trials.csv``: one row a trial (``gpnav.runs.tables.FIRST_COLUMNS``, then the rest), sorted by
   trial; rewritten after every finished trial.
 - ``trajectories/trial_NNN.npz``: the trajectory and the plans of trial NNN.
 - ``summary.json``: success rate, mean and std of every metric (all trials and successful ones),
@@ -19,8 +18,6 @@ their results and only this process writes, so every backend resumes and writes 
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,25 +26,14 @@ from typing import Any
 import numpy as np
 
 from gpnav import __version__
-from gpnav.atomic import write_json, write_npz, write_text
+from gpnav.atomic import write_json, write_npz
 from gpnav.config import to_dict
 from gpnav.errors import ConfigError, InputError
 from gpnav.evaluation.backends import Backend, TrialOutput, TrialSpec, jobs_for
 from gpnav.evaluation.metrics import summarise
 from gpnav.evaluation.scenario import Scenario
-
-FIRST_COLUMNS = (
-    "trial",
-    "seed",
-    "success",
-    "end_reason",
-    "time_s",
-    "v_avg",
-    "path_length",
-    "max_roll",
-    "max_pitch",
-    "replans",
-)
+from gpnav.runs.folder import RunFolder
+from gpnav.runs.tables import read_trials_csv, write_trials_csv
 
 
 @dataclass
@@ -60,79 +46,13 @@ class RunSummary:
     summary: dict[str, Any]
 
 
-def trajectory_path(out_dir: Path, trial: int) -> Path:
-    return Path(out_dir) / "trajectories" / f"trial_{trial:03d}.npz"
-
-
-def bag_path(out_dir: Path, trial: int) -> Path:
-    return Path(out_dir) / "bags" / f"trial_{trial:03d}"
-
-
-def write_output(out_dir: Path, out: TrialOutput) -> None:
-    """A finished trial's trajectory (and bag) under ``out_dir``, atomically."""
-    write_npz(trajectory_path(out_dir, out.trial), **out.arrays, row=np.asarray(str(out.row)))
+def write_output(folder: RunFolder, out: TrialOutput) -> None:
+    """A finished trial's trajectory (and bag) in ``folder``, atomically."""
+    write_npz(folder.trajectory_path(out.trial), **out.arrays, row=np.asarray(str(out.row)))
     if out.scans:
         from gpnav.evaluation.trial import record_scans
 
-        record_scans(bag_path(out_dir, out.trial), out.scans)
-
-
-def format_cell(value: Any) -> str:
-    """A value as a trials.csv cell (bools as True/False, floats by repr)."""
-    if isinstance(value, bool | np.bool_):
-        return str(bool(value))
-    if isinstance(value, float | np.floating):
-        return repr(float(value))
-    return str(value)
-
-
-def parse_cell(text: str) -> Any:
-    """A CSV cell as bool, int, float (NaN for 'nan') or the text itself."""
-    s = text.strip()
-    low = s.lower()
-    if low in ("true", "false"):
-        return low == "true"
-    for cast in (int, float):
-        try:
-            return cast(s)
-        except ValueError:
-            pass
-    return s
-
-
-def read_trials_csv(path: Path) -> list[dict[str, Any]]:
-    """Rows of a ``trials.csv`` with parsed cells ([] when there is none); ``InputError`` for a
-    file that is unreadable or has no ``trial`` column of whole numbers."""
-    path = Path(path)
-    if not path.is_file():
-        return []
-    try:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = [{k: parse_cell(v or "") for k, v in row.items() if k} for row in reader]
-            columns = reader.fieldnames or []
-    except (OSError, csv.Error, UnicodeDecodeError) as exc:
-        raise InputError(f"unreadable CSV ({type(exc).__name__})", path) from exc
-    if "trial" not in columns or not all(isinstance(r.get("trial"), int) for r in rows):
-        raise InputError("not a gpnav trials.csv (no 'trial' column of whole numbers)", path)
-    return rows
-
-
-def write_trials_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    """All rows, sorted by trial, FIRST_COLUMNS first."""
-    rows = sorted(rows, key=lambda r: int(r["trial"]))
-    keys = list(FIRST_COLUMNS) + [k for k in rows[0] if k not in FIRST_COLUMNS] if rows else []
-    write_csv(path, keys, rows)
-
-
-def write_csv(path: Path, keys: list[str], rows: list[dict[str, Any]]) -> None:
-    """``rows`` under the header ``keys`` (cells by ``format_cell``), written atomically."""
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
-    writer.writeheader()
-    for r in rows:
-        writer.writerow({k: format_cell(r.get(k, "")) for k in keys})
-    write_text(path, buf.getvalue())
+        record_scans(folder.bag_path(out.trial), out.scans)
 
 
 def _oracle_length(spec: TrialSpec) -> float | None:
@@ -164,8 +84,8 @@ def _header(scenario: Scenario, spec: TrialSpec, seed: int) -> dict[str, Any]:
     }
 
 
-def _check_resumable(out_dir: Path, header: dict[str, Any]) -> None:
-    previous = out_dir / "summary.json"
+def _check_resumable(folder: RunFolder, header: dict[str, Any]) -> None:
+    previous = folder.summary_path
     if not previous.is_file():
         return
     import json
@@ -177,7 +97,7 @@ def _check_resumable(out_dir: Path, header: dict[str, Any]) -> None:
     for key in ("config", "env", "terrain", "terrain_apron_m", "start", "goal", "method", "seed"):
         if key in old and old[key] != header[key]:
             raise ConfigError(
-                f"{out_dir}: holds trials of a different run ({key} differs); use another --out"
+                f"{folder.path}: holds trials of a different run ({key} differs); use another --out"
             )
 
 
@@ -203,7 +123,7 @@ def run_trials(
     check_method(method)
     if (scenario.terrain is None) == (scenario.env is None):
         raise ConfigError("give exactly one of an environment name and a terrain")
-    out_dir = Path(out_dir) if out_dir is not None else scenario.default_dir(method)
+    folder = RunFolder(out_dir if out_dir is not None else scenario.default_dir(method))
     cfg, terrain = scenario.cfg, scenario.terrain
     spec = TrialSpec(
         terrain,
@@ -215,22 +135,22 @@ def run_trials(
         record,
     )
     header = _header(scenario, spec, seed)
-    _check_resumable(out_dir, header)
-    csv_path = out_dir / "trials.csv"
+    _check_resumable(folder, header)
+    csv_path = folder.trials_csv
     rows = {
         int(r["trial"]): r
         for r in read_trials_csv(csv_path)
-        if int(r["trial"]) < n and trajectory_path(out_dir, int(r["trial"])).is_file()
+        if int(r["trial"]) < n and folder.trajectory_path(int(r["trial"])).is_file()
     }
     skipped = sorted(rows)
     todo = [i for i in range(n) if i not in rows]
-    write_json(out_dir / "summary.json", {**header, "status": "running"})
+    write_json(folder.summary_path, {**header, "status": "running"})
     if progress is not None:
         progress(len(rows), n)
     ran: list[int] = []
 
     def finish(out: TrialOutput) -> None:
-        write_output(out_dir, out)
+        write_output(folder, out)
         row = out.row
         rows[int(row["trial"])] = row
         ran.append(int(row["trial"]))
@@ -254,5 +174,5 @@ def run_trials(
             if ratios.size
             else None
         )
-    write_json(out_dir / "summary.json", summary)
-    return RunSummary(out_dir, sorted(ran), skipped, summary)
+    write_json(folder.summary_path, summary)
+    return RunSummary(folder.path, sorted(ran), skipped, summary)

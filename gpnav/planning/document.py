@@ -1,17 +1,16 @@
-"""Writes a plan: ``plan.json`` (waypoints in the goal's frame, nodes, the tree, status,
-configuration, gpnav version) and ``plan.png`` (the planning figure), both atomically; reads one
-back into a ``PlanResult`` (map frame) for figures drawn later."""
+"""A plan as a document: the content of ``plan.json`` (waypoints in the goal's frame, nodes, the
+tree, status, configuration, gpnav version) made from a ``PlanResult``, and the ``PlanResult``
+(map frame) read back from one for figures drawn later; the conversions between the map frame
+and the world frame they need. No I/O: the run writers write the documents."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gpnav import __version__
-from gpnav.atomic import write_json
 from gpnav.errors import InputError
 from gpnav.grid import map_to_world_xy, world_to_map_xy
 from gpnav.mapping.local_map import LocalMap
@@ -137,32 +136,3 @@ def plan_result_from_document(doc: dict[str, Any], local_map: LocalMap) -> PlanR
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(f"not a gpnav plan document ({type(exc).__name__}: {exc})") from exc
-
-
-def write_plan(
-    out_dir: str | Path,
-    result: PlanResult,
-    local_map: LocalMap,
-    goal_xy: tuple[float, float],
-    frame: str = "world",
-    config: dict[str, Any] | None = None,
-    source: str | None = None,
-    *,
-    name: str = "plan",
-    figure: bool = True,
-    extra: dict[str, Any] | None = None,
-    compact: bool = False,
-) -> Path:
-    """Write ``out_dir/NAME.json`` and, with ``figure``, ``out_dir/NAME.png``; ``goal_xy`` is in
-    ``frame``. ``compact`` writes the JSON on one line (per-frame plans: the tree is long).
-    Returns the JSON's path."""
-    out_dir = Path(out_dir)
-    doc = plan_document(result, local_map, goal_xy, frame, config, source, extra)
-    if figure:
-        from gpnav.reporting.plan_figure import write_plan_figure
-
-        goal_map = goal_to_map(goal_xy, local_map, frame)
-        write_plan_figure(out_dir / f"{name}.png", local_map, result, tuple(goal_map))
-    path = out_dir / f"{name}.json"
-    write_json(path, doc, indent=None if compact else 2)
-    return path

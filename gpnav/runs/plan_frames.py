@@ -9,7 +9,7 @@ Every frame is planned towards the same goal: in the world frame when the frame 
 (so it moves in the map frame as the robot moves), else in the map frame, with the same seed, so
 frame K's plan is the plan `gpnav plan --frame K` makes. Outputs, all atomic:
 
-- ``DIR/plans/frame_NNNNNN.json``: the fields of ``plan.json`` (``gpnav.planning.writer``) plus
+- ``DIR/plans/frame_NNNNNN.json``: the fields of ``plan.json`` (``gpnav.planning.document``) plus
   ``frame_index``, ``goal_map`` (the goal in this frame's map frame), ``path_length_m``,
   ``map_time_s`` and ``map_digest``; with ``figures`` also ``frame_NNNNNN.png``;
 - ``DIR/plans/summary.json``: per frame the outcome (goal, subgoal, no traversable path, no
@@ -38,12 +38,12 @@ from gpnav.atomic import write_json
 from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import ConfigError, InputError
 from gpnav.mapping.local_map import LAYERS, LocalMap
+from gpnav.planning.document import goal_to_map, plan_document, plan_result_from_document
 from gpnav.planning.rrt_star import STATUS_NONE, plan_path
-from gpnav.planning.run import is_map_folder, newest_map_folder, npz_kind
-from gpnav.planning.writer import goal_to_map, plan_result_from_document, write_plan
+from gpnav.runs.folder import RunFolder, newest_map_folder
+from gpnav.runs.plans import npz_kind, write_plan
 
 NO_MAP = "no map"
-PLANS = "plans"
 
 
 @dataclass
@@ -91,11 +91,6 @@ class SequenceRun:
         return not self.no_path and not self.no_map
 
 
-def plan_path_name(index: int, suffix: str = ".json") -> str:
-    """``frame_NNNNNN.json`` (or another suffix) of frame ``index``."""
-    return f"frame_{index:06d}{suffix}"
-
-
 def map_digest(local_map: LocalMap) -> str:
     """A digest of what a plan depends on in a map: the float32 layers, geometry and pose."""
     h = hashlib.sha256()
@@ -135,18 +130,19 @@ def _read_doc(path: Path) -> dict[str, Any]:
 
 
 class _Planner:
-    """Plans one frame after another into ``plans_dir``, keeping plans that are still valid."""
+    """Plans one frame after another into ``folder``'s ``plans/``, keeping plans that are still
+    valid."""
 
     def __init__(
         self,
-        plans_dir: Path,
+        folder: RunFolder,
         goal_xy: tuple[float, float],
         cfg: GpnavConfig,
         seed: int | None,
         figures: bool,
         force: bool,
     ) -> None:
-        self.plans_dir = plans_dir
+        self.folder = folder
         self.goal = [float(goal_xy[0]), float(goal_xy[1])]
         self.cfg = cfg
         self.config = json.loads(json.dumps(to_dict(cfg)))  # as a plan file holds it
@@ -163,7 +159,7 @@ class _Planner:
         if self.force:
             return
         for index in indices:
-            path = self.plans_dir / plan_path_name(index)
+            path = self.folder.plan_path(index)
             if not path.is_file():
                 continue
             doc = self._existing[index] = _read_doc(path)
@@ -180,16 +176,15 @@ class _Planner:
         goal_frame = "world" if local_map.pose is not None else "map"
         goal_map = goal_to_map(tuple(self.goal), local_map, goal_frame)
         digest = map_digest(local_map)
-        json_path = self.plans_dir / plan_path_name(index)
+        json_path, png = self.folder.plan_path(index), self.folder.plan_path(index, ".png")
         doc = None
         if json_path.is_file() and not self.force:
             doc = self._existing.pop(index, None) or _read_doc(json_path)
             if doc.get("map_digest") != digest:  # the map was made again since: plan again
                 doc = None
         if doc is not None:
-            png = json_path.with_suffix(".png")
             if self.figures and not png.is_file():
-                from gpnav.reporting.plan_figure import write_plan_figure
+                from gpnav.figures.plan_figure import write_plan_figure
 
                 result = plan_result_from_document(doc, local_map)
                 write_plan_figure(png, local_map, result, tuple(goal_map))
@@ -205,19 +200,17 @@ class _Planner:
                 "map_time_s": local_map.timings_s.get("total"),
                 "map_digest": digest,
             }
-            write_plan(
-                self.plans_dir,
+            doc = plan_document(
                 result,
                 local_map,
                 tuple(self.goal),
                 goal_frame,
                 config=self.config,
                 source=source,
-                name=plan_path_name(index, ""),
-                figure=self.figures,
                 extra=extra,
-                compact=True,
             )
+            figure = png if self.figures else None
+            write_plan(json_path, doc, local_map, result, figure=figure, compact=True)
             doc = _read_doc(json_path)  # the row is what the file says, on every run alike
             self.written.append(index)
         row = FramePlan(
@@ -236,20 +229,10 @@ class _Planner:
         return row
 
 
-def _frame_indices(folder: Path) -> list[int]:
-    out = []
-    for f in (folder / "frames").glob("frame_*.npz"):
-        try:
-            out.append(int(f.stem.split("_")[-1]))
-        except ValueError:
-            continue
-    return sorted(out)
-
-
-def _map_folder_failures(folder: Path) -> dict[int, str]:
+def _map_folder_failures(folder: RunFolder) -> dict[int, str]:
     """``frames_failed`` of a map folder's summary.json (index: reason); {} when unreadable."""
     try:
-        failed = json.loads((folder / "summary.json").read_text()).get("frames_failed") or {}
+        failed = json.loads(folder.summary_path.read_text()).get("frames_failed") or {}
         return {int(k): str(v) for k, v in failed.items()}
     except (OSError, ValueError, AttributeError):
         return {}
@@ -273,9 +256,7 @@ def plan_frames(
     ``out_dir`` defaults to the folder itself; a scan input needs ``out_dir``, the map folder
     it is mapped into. ``progress(done, total)`` is called after each frame.
     """
-    if path is None:
-        path = newest_map_folder()
-    path = Path(path)
+    path = newest_map_folder().path if path is None else Path(path)
     if not path.exists():
         raise InputError("no such file or folder", path)
     if frames is None:
@@ -283,20 +264,22 @@ def plan_frames(
     elif isinstance(frames, range):
         frames = slice(frames.start, frames.stop, frames.step)
     seed = int(cfg.planner.seed if seed is None else seed)
-    if is_map_folder(path):
-        return _plan_map_folder(path, goal_xy, cfg, frames, out_dir, seed, figures, force, progress)
+    if RunFolder(path).is_map:
+        return _plan_map_folder(
+            RunFolder(path), goal_xy, cfg, frames, out_dir, seed, figures, force, progress
+        )
     if path.is_file() and path.suffix.lower() == ".npz":
         if npz_kind(path) != "scan":
             raise InputError("--frames needs a map folder or a scan input, not one map file", path)
     if out_dir is None:
         raise InputError("a scan input needs an output (map) folder", path)
     return _plan_scan_input(
-        path, goal_xy, cfg, frames, Path(out_dir), seed, figures, force, topic, progress
+        path, goal_xy, cfg, frames, RunFolder(out_dir), seed, figures, force, topic, progress
     )
 
 
 def _plan_map_folder(
-    folder: Path,
+    folder: RunFolder,
     goal_xy: tuple[float, float],
     cfg: GpnavConfig,
     frames: slice,
@@ -306,29 +289,30 @@ def _plan_map_folder(
     force: bool,
     progress: Callable[[int, int], None] | None,
 ) -> SequenceRun:
-    present = _frame_indices(folder)
+    files = folder.frames()
+    present = sorted(files)
     if not present:
-        raise InputError("map folder holds no frames/frame_*.npz", folder)
+        raise InputError("map folder holds no frames/frame_*.npz", folder.path)
     selection = range(*frames.indices(present[-1] + 1))
     have = set(present)
     failures = {k: v for k, v in _map_folder_failures(folder).items() if k in selection}
     indices = [i for i in selection if i in have]
     if not indices:
         raise InputError(
-            f"no map frame in the selection (frames {present[0]}-{present[-1]})", folder
+            f"no map frame in the selection (frames {present[0]}-{present[-1]})", folder.path
         )
-    out = Path(out_dir) if out_dir is not None else folder
-    planner = _Planner(out / PLANS, goal_xy, cfg, seed, figures, force)
+    out = RunFolder(out_dir) if out_dir is not None else folder
+    planner = _Planner(out, goal_xy, cfg, seed, figures, force)
     planner.check_resumable(indices)
     total = len(indices) + len(failures)
     for done, index in enumerate(indices, start=1):
-        file = folder / "frames" / plan_path_name(index, ".npz")
+        file = files[index]
         planner.plan(LocalMap.load(file), str(file))
         if progress is not None:
             progress(done, total)
     for index, reason in failures.items():
         planner.rows[index] = FramePlan(index, NO_MAP, reason=reason)
-    return _finish(planner, out, folder, str(folder), selection, progress, total)
+    return _finish(planner, folder, str(folder.path), selection, progress, total)
 
 
 def _plan_scan_input(
@@ -336,7 +320,7 @@ def _plan_scan_input(
     goal_xy: tuple[float, float],
     cfg: GpnavConfig,
     frames: slice,
-    out: Path,
+    out: RunFolder,
     seed: int,
     figures: bool,
     force: bool,
@@ -344,13 +328,13 @@ def _plan_scan_input(
     progress: Callable[[int, int], None] | None,
 ) -> SequenceRun:
     from gpnav.ingest.sources import open_source
-    from gpnav.mapping.pipeline import frame_path, map_input
+    from gpnav.runs.map_run import map_input
 
     count = open_source(path, topic=topic).count
     selection = range(*frames.indices(count))
     if len(selection) == 0:
         raise InputError(f"no frames selected (the input holds {count})", path)
-    planner = _Planner(out / PLANS, goal_xy, cfg, seed, figures, force)
+    planner = _Planner(out, goal_xy, cfg, seed, figures, force)
     planner.check_resumable(list(selection))
     total = len(selection)
 
@@ -358,27 +342,33 @@ def _plan_scan_input(
         # the float32 layers of the saved frame file, so the plan equals a plan made from it
         local_map.layers = {n: np.asarray(v, dtype=np.float32) for n, v in local_map.layers.items()}
         index = int(local_map.frame_index)
-        planner.plan(local_map, str(frame_path(out, index)))
+        planner.plan(local_map, str(out.frame_path(index)))
         if progress is not None:
             progress(len(planner.rows), total)
 
     mapped = map_input(
-        path, out, cfg, topic=topic, frames=frames, figures=figures, force=force, on_frame=on_frame
+        path,
+        out.path,
+        cfg,
+        topic=topic,
+        frames=frames,
+        figures=figures,
+        force=force,
+        on_frame=on_frame,
     )
     for index in mapped.skipped:  # mapped by an earlier run: plan from the file
-        file = frame_path(out, index)
+        file = out.frame_path(index)
         planner.plan(LocalMap.load(file), str(file))
         if progress is not None:
             progress(len(planner.rows), total)
     for index, reason in mapped.failed.items():
         planner.rows[index] = FramePlan(index, NO_MAP, reason=reason)
-    return _finish(planner, out, out, str(path), selection, progress, total)
+    return _finish(planner, out, str(path), selection, progress, total)
 
 
 def _finish(
     planner: _Planner,
-    out: Path,
-    map_dir: Path,
+    map_dir: RunFolder,
     input_name: str,
     selection: range,
     progress: Callable[[int, int], None] | None,
@@ -404,7 +394,7 @@ def _finish(
     summary = {
         "gpnav_version": __version__,
         "input": input_name,
-        "map_dir": str(map_dir),
+        "map_dir": str(map_dir.path),
         "goal": planner.goal,
         "seed": planner.seed,
         "frames_selected": [selection.start, selection.stop, selection.step],
@@ -416,13 +406,14 @@ def _finish(
         "frames": [asdict(r) for r in rows],
         "config": planner.config,
     }
-    summary_path = planner.plans_dir / "summary.json"
+    folder = planner.folder
+    summary_path = folder.plans_summary_path
     if _changed(summary_path, summary):
         write_json(summary_path, summary)
     if progress is not None:
         progress(total, total)
     return SequenceRun(
-        out, planner.plans_dir, summary_path, rows, planner.written, planner.skipped, times
+        folder.path, folder.plans_dir, summary_path, rows, planner.written, planner.skipped, times
     )
 
 

@@ -1,7 +1,7 @@
 """Deterministic sample data: small synthetic scans of a known terrain.
 
 ``sample_terrain()`` is the ground truth the tests and examples measure against;
-``sample_scans()`` the tilted LiDAR frames of it that ``python -m gpnav.ingest.sample OUT_DIR``
+``sample_scans()`` the tilted LiDAR frames of it that ``python -m gpnav.simulation.sample OUT_DIR``
 writes in every input format (committed in ``data/sample/``).
 """
 
@@ -90,7 +90,7 @@ def write_sample(out_dir: str | Path, seed: int = SAMPLE_SEED) -> dict[str, Any]
         write_npz_scan(out / "npz" / f"frame_{scan.index:03d}.npz", scan)
     manifest = {
         "gpnav_version": __version__,
-        "terrain": "sample_terrain() (gpnav.ingest.sample.sample_height)",
+        "terrain": "sample_terrain() (gpnav.simulation.sample.sample_height)",
         "seed": seed,
         "lidar": dataclasses.asdict(SAMPLE_LIDAR),
         "frames": [
@@ -113,5 +113,5 @@ def write_sample(out_dir: str | Path, seed: int = SAMPLE_SEED) -> dict[str, Any]
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:
-        raise SystemExit("usage: python -m gpnav.ingest.sample OUT_DIR")
+        raise SystemExit("usage: python -m gpnav.simulation.sample OUT_DIR")
     write_sample(sys.argv[1])

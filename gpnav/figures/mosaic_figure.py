@@ -10,8 +10,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from gpnav.atomic import write_with
+from gpnav.figures.map_panels import draw_grid
 from gpnav.mapping.mosaic import Mosaic
-from gpnav.reporting.map_panels import draw_grid
 
 PANELS = (
     ("elevation", "Elevation (world z)", "m", "viridis", None),

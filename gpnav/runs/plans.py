@@ -1,4 +1,5 @@
-"""One planning run from a path on disk, as `gpnav plan` does it: find the map, plan, write.
+"""One planning run from a path on disk, as `gpnav plan` does it: find the map, plan, write
+``plan.json`` and ``plan.png`` (``write_plan``, which the per-frame plans use too).
 
 INPUT may be a frame file of `gpnav map` (``frames/frame_NNNNNN.npz``), a map folder (with
 ``frames/`` and ``summary.json``; ``frame`` picks one, default the last), or any scan input (bag,
@@ -11,16 +12,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from gpnav.atomic import write_json
 from gpnav.config import GpnavConfig, to_dict
 from gpnav.errors import InputError
 from gpnav.mapping.local_map import LocalMap
+from gpnav.planning.document import goal_to_map, plan_document
 from gpnav.planning.rrt_star import PlanResult, plan_path
-from gpnav.planning.writer import goal_to_map, write_plan
-
-REPORTS = Path("reports")
+from gpnav.runs.folder import REPORTS, RunFolder, newest_map_folder
 
 
 @dataclass
@@ -37,32 +39,19 @@ class PlanRun:
     plan_json: Path
 
 
-def is_map_folder(path: Path) -> bool:
-    """True for a folder of `gpnav map` (``frames/`` beside ``summary.json``)."""
-    return (path / "frames").is_dir() and (path / "summary.json").is_file()
-
-
-def newest_map_folder(reports: Path = REPORTS) -> Path:
-    """The map folder under ``reports`` whose summary.json was written last."""
-    folders = [p for p in reports.glob("*") if p.is_dir() and is_map_folder(p)]
-    if not folders:
-        raise InputError("no map folder (with frames/ and summary.json) found; give INPUT", reports)
-    return max(folders, key=lambda p: ((p / "summary.json").stat().st_mtime_ns, p.name))
-
-
 def _strip_map_prefix(name: str) -> str:
     return name[4:] if name.startswith("map-") and len(name) > 4 else name
 
 
-def _map_folder_frame(folder: Path, frame: int | None) -> Path:
+def _map_folder_frame(folder: RunFolder, frame: int | None) -> Path:
     if frame is not None:
-        path = folder / "frames" / f"frame_{frame:06d}.npz"
+        path = folder.frame_path(frame)
         if not path.is_file():
-            raise InputError(f"no frame {frame} in this map folder", folder)
+            raise InputError(f"no frame {frame} in this map folder", folder.path)
         return path
-    frames = sorted((folder / "frames").glob("frame_*.npz"))
+    frames = folder.frame_files()
     if not frames:
-        raise InputError("map folder holds no frames/frame_*.npz", folder)
+        raise InputError("map folder holds no frames/frame_*.npz", folder.path)
     return frames[-1]
 
 
@@ -102,17 +91,16 @@ def load_input_map(
     path: str | Path | None, frame: int | None, cfg: GpnavConfig
 ) -> tuple[LocalMap, str, str]:
     """The local map named by ``path`` (see the module docstring): (map, source, name)."""
-    if path is None:
-        path = newest_map_folder()
-    path = Path(path)
+    path = newest_map_folder().path if path is None else Path(path)
     if not path.exists():
         raise InputError("no such file or folder", path)
-    if path.is_dir() and is_map_folder(path):
-        file = _map_folder_frame(path, frame)
+    if path.is_dir() and RunFolder(path).is_map:
+        file = _map_folder_frame(RunFolder(path), frame)
         return LocalMap.load(file), str(file), _strip_map_prefix(path.name)
     if path.is_file() and path.suffix.lower() == ".npz" and npz_kind(path) != "scan":
-        if path.parent.name == "frames" and is_map_folder(path.parent.parent):
-            name = f"{_strip_map_prefix(path.parent.parent.name)}-{path.stem}"
+        run = RunFolder(path.parent.parent)
+        if path.parent == run.frames_dir and run.is_map:
+            name = f"{_strip_map_prefix(run.path.name)}-{path.stem}"
         else:
             name = path.stem
         return LocalMap.load(path), str(path), name
@@ -135,8 +123,27 @@ def plan_input(
     goal_frame = "world" if local_map.pose is not None else "map"
     goal_map = goal_to_map(goal_xy, local_map, goal_frame)
     result = plan_path(local_map, tuple(goal_map), cfg.planner, cfg.robot, seed=seed)
-    out = Path(out_dir) if out_dir is not None else REPORTS / f"plan-{name}"
-    plan_json = write_plan(
-        out, result, local_map, goal_xy, goal_frame, config=to_dict(cfg), source=source
-    )
-    return PlanRun(result, local_map, source, name, goal_frame, goal_map, out, plan_json)
+    out = RunFolder(out_dir if out_dir is not None else REPORTS / f"plan-{name}")
+    doc = plan_document(result, local_map, goal_xy, goal_frame, config=to_dict(cfg), source=source)
+    write_plan(out.plan_json, doc, local_map, result, figure=out.plan_png)
+    return PlanRun(result, local_map, source, name, goal_frame, goal_map, out.path, out.plan_json)
+
+
+def write_plan(
+    path: Path,
+    doc: dict[str, Any],
+    local_map: LocalMap,
+    result: PlanResult,
+    figure: Path | None = None,
+    compact: bool = False,
+) -> None:
+    """Write the plan document ``doc`` (``plan_document`` of ``result`` on ``local_map``) at
+    ``path``, after its figure at ``figure`` when given, both atomically: the JSON comes last,
+    so a plan is done when its JSON is there. ``compact`` writes the JSON on one line (per-frame
+    plans: the tree is long)."""
+    if figure is not None:
+        from gpnav.figures.plan_figure import write_plan_figure
+
+        goal_map = goal_to_map(tuple(doc["goal"]), local_map, str(doc["frame"]))
+        write_plan_figure(figure, local_map, result, tuple(goal_map))
+    write_json(path, doc, indent=None if compact else 2)

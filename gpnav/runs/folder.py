@@ -1,0 +1,188 @@
+"""The layout of gpnav's run folders, in one place: which file each command writes where, how a
+folder's kind is told from what it holds, and the small reads its readers share.
+
+- map run (`gpnav map`): ``summary.json`` beside ``frames/frame_NNNNNN.npz`` (and ``.png``
+  panels); after `gpnav plan --frames` also ``plans/frame_NNNNNN.json`` (and ``.png``) with
+  ``plans/summary.json``; `gpnav mosaic` writes into ``mosaic/`` by default;
+- plan run (`gpnav plan`): ``plan.json`` and ``plan.png``;
+- mosaic (`gpnav mosaic`): ``mosaic.npz`` and ``mosaic.png``;
+- trial run (`gpnav trial`): ``trials.csv``, ``summary.json``, ``trajectories/trial_NNN.npz``
+  and, when recorded, ``bags/trial_NNN/``;
+- sweep (`gpnav sweep`): ``sweep.csv`` beside one trial folder a combination.
+
+A folder is a trial run when it holds ``trials.csv``, else a map run when it holds
+``summary.json`` and ``frames/``, else a plan run when it holds ``plan.json``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+from gpnav.atomic import read_json_object
+from gpnav.errors import InputError
+
+REPORTS = Path("reports")  # where the commands put their folders by default
+
+FRAMES = "frames"
+PLANS = "plans"
+TRAJECTORIES = "trajectories"
+BAGS = "bags"
+MOSAIC = "mosaic"
+SUMMARY = "summary.json"
+PLAN = "plan"
+TRIALS_CSV = "trials.csv"
+SWEEP_CSV = "sweep.csv"
+
+
+def frame_name(index: int, suffix: str = ".npz") -> str:
+    """``frame_NNNNNN<suffix>``: the file name of frame ``index`` (its map or its plan)."""
+    return f"frame_{index:06d}{suffix}"
+
+
+def trial_name(trial: int) -> str:
+    """``trial_NNN``: the name of trial ``trial``'s trajectory, bag and frame ids."""
+    return f"trial_{trial:03d}"
+
+
+def _numbered(files: list[Path], prefix: str) -> dict[int, Path]:
+    """``prefix_<digits>`` files by their number, in the order given; other names are left out."""
+    out = {}
+    for f in files:
+        match = re.fullmatch(rf"{prefix}_(\d+)", f.stem)
+        if match:
+            out[int(match.group(1))] = f
+    return out
+
+
+class RunFolder:
+    """One run folder at ``path`` (module docstring): its files by name, and what it holds."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+
+    def __repr__(self) -> str:
+        return f"RunFolder({str(self.path)!r})"
+
+    # map runs
+    @property
+    def frames_dir(self) -> Path:
+        return self.path / FRAMES
+
+    def frame_path(self, index: int, suffix: str = ".npz") -> Path:
+        """``frames/frame_NNNNNN<suffix>`` of frame ``index``."""
+        return self.frames_dir / frame_name(index, suffix)
+
+    def frame_files(self) -> list[Path]:
+        """The frame files (``frames/frame_*.npz``) in name order, so frame order."""
+        return sorted(self.frames_dir.glob("frame_*.npz"))
+
+    def frames(self) -> dict[int, Path]:
+        """The frame files by frame index, in frame order."""
+        return _numbered(self.frame_files(), "frame")
+
+    @property
+    def summary_path(self) -> Path:
+        """``summary.json``: a map run's or a trial run's summary."""
+        return self.path / SUMMARY
+
+    def summary(self) -> dict[str, Any]:
+        """The contents of ``summary.json``; ``InputError`` when it is missing or no object."""
+        return read_json_object(self.summary_path)
+
+    @property
+    def is_map(self) -> bool:
+        """True for a folder of `gpnav map` (``frames/`` beside ``summary.json``)."""
+        return self.frames_dir.is_dir() and self.summary_path.is_file()
+
+    # per-frame plans of a map run
+    @property
+    def plans_dir(self) -> Path:
+        return self.path / PLANS
+
+    def plan_path(self, index: int, suffix: str = ".json") -> Path:
+        """``plans/frame_NNNNNN<suffix>``: the plan made on frame ``index``."""
+        return self.plans_dir / frame_name(index, suffix)
+
+    def plan_files(self) -> list[Path]:
+        """The per-frame plans (``plans/frame_*.json``) in frame order."""
+        return sorted(self.plans_dir.glob("frame_*.json"))
+
+    def plans(self) -> dict[int, Path]:
+        """The per-frame plans by frame index, in frame order."""
+        return _numbered(self.plan_files(), "frame")
+
+    @property
+    def plans_summary_path(self) -> Path:
+        return self.plans_dir / SUMMARY
+
+    # plan runs
+    @property
+    def plan_json(self) -> Path:
+        return self.path / f"{PLAN}.json"
+
+    @property
+    def plan_png(self) -> Path:
+        return self.path / f"{PLAN}.png"
+
+    # mosaics
+    @property
+    def mosaic_dir(self) -> Path:
+        """Where `gpnav mosaic` writes a map run's mosaic by default."""
+        return self.path / MOSAIC
+
+    @property
+    def mosaic_npz(self) -> Path:
+        return self.path / f"{MOSAIC}.npz"
+
+    @property
+    def mosaic_png(self) -> Path:
+        return self.path / f"{MOSAIC}.png"
+
+    # trial runs
+    @property
+    def trials_csv(self) -> Path:
+        return self.path / TRIALS_CSV
+
+    def trajectory_path(self, trial: int) -> Path:
+        """``trajectories/trial_NNN.npz``: trial ``trial``'s trajectory and plans."""
+        return self.path / TRAJECTORIES / f"{trial_name(trial)}.npz"
+
+    def trajectories(self) -> dict[int, Path]:
+        """The trajectory files by trial, in trial order."""
+        return _numbered(sorted((self.path / TRAJECTORIES).glob("trial_*.npz")), "trial")
+
+    def bag_path(self, trial: int) -> Path:
+        """``bags/trial_NNN``: the bag of trial ``trial``'s scans (``record``)."""
+        return self.path / BAGS / trial_name(trial)
+
+    # sweeps
+    @property
+    def sweep_csv(self) -> Path:
+        return self.path / SWEEP_CSV
+
+    @property
+    def is_sweep(self) -> bool:
+        return self.sweep_csv.is_file()
+
+    def kind(self) -> str | None:
+        """'trial', 'map' or 'plan' (module docstring), None for any other folder."""
+        if not self.path.is_dir():
+            return None
+        if self.trials_csv.is_file():
+            return "trial"
+        if self.is_map:
+            return "map"
+        if self.plan_json.is_file():
+            return "plan"
+        return None
+
+
+def newest_map_folder(reports: Path = REPORTS) -> RunFolder:
+    """The map folder under ``reports`` whose summary.json was written last."""
+    folders = [RunFolder(p) for p in reports.glob("*") if p.is_dir()]
+    folders = [f for f in folders if f.is_map]
+    if not folders:
+        raise InputError("no map folder (with frames/ and summary.json) found; give INPUT", reports)
+    return max(folders, key=lambda f: (f.summary_path.stat().st_mtime_ns, f.path.name))
