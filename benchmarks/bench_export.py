@@ -4,7 +4,7 @@ A map folder of N frames (default 1,000) of the default 50 x 50 cells is written
 writer (``LocalMap.save``: six float32 layers, pose, stamp, config), the frames 0.3 m apart along
 a curving path, with a per-frame plan every 10th frame in ``plans/``. Then, timed:
 
-1. ``export_bag`` of the folder: per frame a GridMap, a foxglove Grid, an OccupancyGrid and a tf,
+1. ``export_runs`` of the folder: per frame a GridMap, a foxglove Grid, an OccupancyGrid and a tf,
    plus the Paths; target under 60 s for 1,000 frames.
 2. ``mosaic_folder`` of the same folder (fusion and ``mosaic.npz``, no PNG).
 
@@ -21,12 +21,12 @@ from pathlib import Path
 import common
 import numpy as np
 
-from gpnav.atomic import write_json  # noqa: E402
-from gpnav.config import GpnavConfig, to_dict  # noqa: E402
-from gpnav.export.bag import export_bag  # noqa: E402
-from gpnav.grid import GridGeometry  # noqa: E402
-from gpnav.mapping.local_map import LAYERS, LocalMap  # noqa: E402
-from gpnav.mapping.mosaic import mosaic_folder  # noqa: E402
+from gpnav.atomic import write_json
+from gpnav.config import GpnavConfig, to_dict
+from gpnav.grid import GridGeometry
+from gpnav.mapping.local_map import LAYERS, LocalMap
+from gpnav.runs.export import export_runs
+from gpnav.runs.mosaic import mosaic_folder
 
 
 def write_map_folder(folder: Path, frames: int, seed: int = 0) -> None:
@@ -65,7 +65,7 @@ def main() -> None:
             write_map_folder(folder, args.frames)
         results = []
         export = common.timed(
-            lambda: results.append(export_bag([folder], root / "bag")), args.repeat
+            lambda: results.append(export_runs([folder], root / "bag")), args.repeat
         )
         result = results[-1]
         size_mb = result.mcap.stat().st_size / 1e6

@@ -1,7 +1,7 @@
 """Map + plan every frame of a 100-frame posed bag: `gpnav plan BAG --frames ::` in one pass.
 
 A VLP-16-like LiDAR (16 beams x 1875 azimuths, cast to 8 m) drives 35 m over the sample
-terrain's hills (``gpnav.ingest.sample.sample_height``, extended to 60 m x 60 m), turning as it
+terrain's hills (``gpnav.simulation.sample.sample_height``, extended to 60 m x 60 m), turning as it
 goes; its scans, Imu and Odometry are written as a ROS1 bag.
 Then, side by side on the same bag:
 
@@ -27,12 +27,12 @@ import numpy as np
 
 from gpnav.config import GpnavConfig, LidarConfig
 from gpnav.grid import GridGeometry
-from gpnav.ingest.sample import sample_height
 from gpnav.ingest.scan import Scan
 from gpnav.ingest.writers import write_bag
-from gpnav.mapping.pipeline import map_input
-from gpnav.planning.sequence import plan_frames
+from gpnav.runs.map_run import map_input
+from gpnav.runs.plan_frames import plan_frames
 from gpnav.simulation.lidar import Lidar
+from gpnav.simulation.sample import sample_height
 from gpnav.simulation.terrain import Terrain
 
 STAMP0_NS = 1_700_000_000_000_000_000

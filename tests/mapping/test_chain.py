@@ -7,12 +7,12 @@ import pytest
 
 import gpnav.ingest.preprocess as preprocess_module
 from gpnav.config import GpnavConfig, merge
-from gpnav.ingest.sample import sample_terrain
 from gpnav.mapping import stages
 from gpnav.mapping.chain import Frame, Stage, chain_timings, describe_chain, run_chain, stage
 from gpnav.mapping.pipeline import grid_geometry, map_scan
 from gpnav.mapping.sgp import SGPElevationMap
 from gpnav.mapping.stages import FRAME_CHAIN, MAP_STAGES
+from gpnav.simulation.sample import sample_terrain
 
 CFG = GpnavConfig()
 
