@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 import typing
+from pathlib import Path
 
 import pytest
 
 from gpnav.config import LIMITS, GpnavConfig, load_config, merge, validate
+from gpnav.config.reference import COMMAND, field_docs, reference_markdown
 from gpnav.errors import ConfigError
+
+REFERENCE = Path(__file__).resolve().parents[1] / "docs" / "configuration.md"
 
 
 def _numeric_keys() -> list[str]:
@@ -103,3 +107,17 @@ def test_good_configuration_file(tmp_path):
     good.write_text("grid: {width_m: 6.0}\nsgp: {kernel: matern52}\n")
     cfg = load_config(good)
     assert (cfg.grid.width_m, cfg.sgp.kernel) == (6.0, "matern52")
+
+
+def test_every_setting_says_what_it_means():
+    docs = field_docs()
+    for section in dataclasses.fields(GpnavConfig):
+        cls = section.default_factory  # type: ignore[misc]
+        missing = [f.name for f in dataclasses.fields(cls) if not docs[cls.__name__].get(f.name)]
+        assert not missing, f"{cls.__name__}: no string beneath {missing}"
+
+
+def test_the_configuration_reference_is_current():
+    assert REFERENCE.read_text(encoding="utf-8") == reference_markdown(), (
+        f"docs/configuration.md is stale: run `{COMMAND}` in the repository root"
+    )

@@ -4,6 +4,8 @@ Every stage has its own dataclass (``sections``), each field with its default, i
 for a number, its range (``fields``); ``GpnavConfig`` nests them. Files (YAML or TOML) and flags
 overlay the defaults (``load``); an unknown key is an error, never silently ignored. Defaults
 follow the authors' public implementation (see REFERENCE.md) where the paper gives no number.
+docs/configuration.md lists every key; ``python -m gpnav.config > docs/configuration.md``
+regenerates it (``reference``).
 """
 
 from gpnav.config.fields import MAX_SEED, Limit

@@ -1,7 +1,8 @@
 """The range of a numeric setting (``Limit``) and the field that carries it (``number``).
 
 ``number`` keeps the ``Limit`` in the dataclass field's metadata, where
-``gpnav.config.load.validate`` checks a value against it.
+``gpnav.config.load.validate`` checks a value against it and ``gpnav.config.reference`` writes it
+into docs/configuration.md.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from gpnav.config.fields import Limit
-from gpnav.config.sections import GpnavConfig, RobotName, RobotProfile, sections
+from gpnav.config.sections import GpnavConfig, RobotName, RobotProfile, section_types
 from gpnav.errors import ConfigError
 
 MAX_GRID_CELLS = 2000  # cells along one side of the local map (4 million cells at most)
@@ -22,7 +22,7 @@ MAX_RAYS = 10_000_000  # lidar.beams x lidar.azimuth_samples
 # NaN, inf) is refused when the configuration loads, with the limit in the message.
 LIMITS: dict[str, Limit] = {
     f"{key}.{f.name}": f.metadata["limit"]
-    for key, cls in sections()
+    for key, cls in section_types()
     for f in dataclasses.fields(cls)
     if "limit" in f.metadata
 }
@@ -32,6 +32,13 @@ ORDERED = (
     ("preprocess.min_range_m", "preprocess.max_range_m"),
     ("preprocess.z_min_m", "preprocess.z_max_m"),
     ("lidar.min_range_m", "lidar.max_range_m"),
+)
+
+# The checks across keys besides ``ORDERED``, as docs/configuration.md states them.
+ACROSS_KEYS = (
+    f"`grid.width_m` and `grid.height_m` over `grid.resolution_m`: 2 to {MAX_GRID_CELLS} cells",
+    "`baselines.plane_window_cells`: odd",
+    f"`lidar.beams` x `lidar.azimuth_samples`: at most {MAX_RAYS:,} rays",
 )
 
 

@@ -1,7 +1,8 @@
 """The configuration's sections: one dataclass a stage, nested in ``GpnavConfig``.
 
 Each field carries its default and, for a number, its range (``number``); the string beneath a
-field says what it means.
+field says what it means. docs/configuration.md is generated from both
+(``gpnav.config.reference``).
 """
 
 from __future__ import annotations
@@ -208,14 +209,18 @@ class RobotProfile:
 
 @dataclass
 class PlannerConfig:
-    """RRT* with footprint checks, edge and frontier nodes, sub-goal selection."""
+    """RRT* with footprint checks, edge and frontier nodes, sub-goal selection.
+
+    The rules and their symbols (m_delta, n_coll, V_E, V_F) are gpnav.planning.rrt_star's.
+    """
 
     iterations: int = number(1000, nonneg(1_000_000))
     """RRT* iterations (samples) a plan."""
     step_m: float = number(0.5, positive(100.0))
     """Longest edge a new node is steered along."""
     near_radius_m: float = number(1.0, positive(1e3))
-    """Largest radius of the near nodes a new node chooses its parent from and rewires."""
+    """Largest radius of the near nodes a new node chooses its parent from and rewires; the
+    radius shrinks as the tree grows, r_n = min(near_radius_m, gamma sqrt(log n / n))."""
     goal_bias: float = number(0.05, nonneg(1.0))
     """Share of RRT* samples drawn at the goal (or its sample on the map)."""
     goal_tolerance_m: float = number(0.5, positive(100.0))
@@ -301,7 +306,11 @@ class LidarConfig:
 
 @dataclass
 class TrialConfig:
-    """A closed-loop trial in PyBullet: physics, localisation, and when a trial ends."""
+    """A closed-loop trial in PyBullet: physics, localisation, and when a trial ends.
+
+    A trial ends at the goal, tipped over, stuck, after max_failed_plans plans in a row without a
+    path, or at timeout_s (gpnav.evaluation.trial gives every end reason).
+    """
 
     timeout_s: float = number(180.0, positive(86_400.0))
     """Simulated seconds a trial may take."""
@@ -417,6 +426,6 @@ class GpnavConfig:
     baselines: BaselineConfig = field(default_factory=BaselineConfig)
 
 
-def sections() -> list[tuple[str, type]]:
+def section_types() -> list[tuple[str, type]]:
     """``GpnavConfig``'s sections in order: (key, dataclass)."""
     return [(f.name, typing.cast(type, f.default_factory)) for f in dataclasses.fields(GpnavConfig)]
