@@ -42,6 +42,20 @@ class CloudLayout:
     fields: tuple[PointField, ...]
     point_step: int
 
+    @classmethod
+    def packed(cls, *parts: str | int) -> CloudLayout:
+        """The layout of ``parts`` laid end to end: ``"name:code"`` a field of NumPy type
+        ``code`` (``f4``, ``u2``, ...), an int that many bytes of padding."""
+        fields, offset = [], 0
+        for part in parts:
+            if isinstance(part, int):
+                offset += part
+                continue
+            name, code = part.split(":")
+            fields.append(PointField(name, offset, DATATYPE_OF[code]))
+            offset += np.dtype(code).itemsize
+        return cls(tuple(fields), offset)
+
 
 @dataclass
 class Cloud:
@@ -57,40 +71,15 @@ class Cloud:
     is_dense: bool
 
 
-F32, F64, U16, U32 = DATATYPE_OF["f4"], DATATYPE_OF["f8"], DATATYPE_OF["u2"], DATATYPE_OF["u4"]
-
-VELODYNE_LAYOUT = CloudLayout(
-    fields=(
-        PointField("x", 0, F32),
-        PointField("y", 4, F32),
-        PointField("z", 8, F32),
-        PointField("intensity", 12, F32),
-        PointField("ring", 16, U16),
-        PointField("time", 18, F32),
-    ),
-    point_step=22,
-)
+VELODYNE_LAYOUT = CloudLayout.packed("x:f4", "y:f4", "z:f4", "intensity:f4", "ring:u2", "time:f4")
 """velodyne_pointcloud: x, y, z, intensity (float32), ring (uint16), time (float32), 22 bytes."""
 
-OUSTER_LAYOUT = CloudLayout(
-    fields=(
-        PointField("x", 0, F32),
-        PointField("y", 4, F32),
-        PointField("z", 8, F32),
-        PointField("t", 16, U32),
-        PointField("reflectivity", 20, U16),
-        PointField("ring", 22, U16),
-        PointField("ambient", 24, U16),
-        PointField("range", 28, U32),
-    ),
-    point_step=48,
+OUSTER_LAYOUT = CloudLayout.packed(
+    "x:f4", "y:f4", "z:f4", 4, "t:u4", "reflectivity:u2", "ring:u2", "ambient:u2", 2, "range:u4", 16
 )
 """ouster-ros (legacy PCL point): 4 bytes of padding after z, 2 after ambient, 16 at the end."""
 
-XYZ64_LAYOUT = CloudLayout(
-    fields=(PointField("x", 0, F64), PointField("y", 8, F64), PointField("z", 16, F64)),
-    point_step=24,
-)
+XYZ64_LAYOUT = CloudLayout.packed("x:f8", "y:f8", "z:f8")
 """Plain float64 x, y, z."""
 
 
