@@ -78,7 +78,7 @@ def flipbook_gif(run: MapRun, docs: list[dict[str, Any]], at_most: int = MAX_FRA
     for k in chosen:
         doc = docs[k]
         index = int(doc.get("frame_index", doc.get("map_frame_index", -1)))
-        local_map = LocalMap.load(RunFolder(run.path).frame_path(index))
+        local_map = LocalMap.load(RunFolder(run.path).frames.path(index))
         status = str(doc.get("status", "?"))
         images.append(_frame_image(local_map, doc, f"frame {index}: {status}"))
     if not images:

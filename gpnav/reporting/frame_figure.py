@@ -49,7 +49,7 @@ def pick_frame(run: MapRun, frame: int | None) -> Path | None:
         return None
     if frame is None:
         return run.frame_paths[-1]
-    wanted = RunFolder(run.path).frame_path(frame)
+    wanted = RunFolder(run.path).frames.path(frame)
     return wanted if wanted in run.frame_paths else None
 
 

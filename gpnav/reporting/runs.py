@@ -120,8 +120,8 @@ def load_run(path: str | Path) -> TrialRun | MapRun | PlanRun:
         return MapRun(
             path,
             folder.summary(),
-            folder.frame_files(),
-            folder.plan_files(),
+            folder.frames.files(),
+            folder.plans.files(),
             read_json_object(plans) if plans.is_file() else None,
         )
     if kind == "plan":

@@ -18,8 +18,8 @@ def export_folder(path: str | Path) -> ExportFolder:
         raise InputError("no such folder", folder.path)
     contents = ExportFolder(
         folder.path,
-        frames=folder.frames(),
-        plans=folder.plans(),
+        frames=folder.frames.by_index(),
+        plans=folder.plans.by_index(),
         mosaic=folder.mosaic_npz if folder.mosaic_npz.is_file() else None,
         plan=folder.plan_json if folder.plan_json.is_file() else None,
         trajectories=folder.trajectories(),

@@ -17,6 +17,7 @@ A folder is a trial run when it holds ``trials.csv``, else a map run when it hol
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,27 @@ def _numbered(files: list[Path], prefix: str) -> dict[int, Path]:
     return out
 
 
+@dataclass(frozen=True)
+class FrameFiles:
+    """A folder of one file a frame, ``frame_NNNNNN<suffix>``: a map run's ``frames/`` or
+    ``plans/``."""
+
+    dir: Path
+    suffix: str
+
+    def path(self, index: int, suffix: str | None = None) -> Path:
+        """``frame_NNNNNN<suffix>`` of frame ``index`` (by default the folder's own suffix)."""
+        return self.dir / frame_name(index, suffix or self.suffix)
+
+    def files(self) -> list[Path]:
+        """The frame files (``frame_*<suffix>``) in name order, so frame order."""
+        return sorted(self.dir.glob(f"frame_*{self.suffix}"))
+
+    def by_index(self) -> dict[int, Path]:
+        """The frame files by frame index, in frame order."""
+        return _numbered(self.files(), "frame")
+
+
 class RunFolder:
     """One run folder at ``path`` (module docstring): its files by name, and what it holds."""
 
@@ -67,20 +89,9 @@ class RunFolder:
 
     # map runs
     @property
-    def frames_dir(self) -> Path:
-        return self.path / FRAMES
-
-    def frame_path(self, index: int, suffix: str = ".npz") -> Path:
-        """``frames/frame_NNNNNN<suffix>`` of frame ``index``."""
-        return self.frames_dir / frame_name(index, suffix)
-
-    def frame_files(self) -> list[Path]:
-        """The frame files (``frames/frame_*.npz``) in name order, so frame order."""
-        return sorted(self.frames_dir.glob("frame_*.npz"))
-
-    def frames(self) -> dict[int, Path]:
-        """The frame files by frame index, in frame order."""
-        return _numbered(self.frame_files(), "frame")
+    def frames(self) -> FrameFiles:
+        """``frames/``: the frame maps (``.npz``) and their panels (``.png``)."""
+        return FrameFiles(self.path / FRAMES, ".npz")
 
     @property
     def summary_path(self) -> Path:
@@ -94,28 +105,17 @@ class RunFolder:
     @property
     def is_map(self) -> bool:
         """True for a folder of `gpnav map` (``frames/`` beside ``summary.json``)."""
-        return self.frames_dir.is_dir() and self.summary_path.is_file()
+        return self.frames.dir.is_dir() and self.summary_path.is_file()
 
     # per-frame plans of a map run
     @property
-    def plans_dir(self) -> Path:
-        return self.path / PLANS
-
-    def plan_path(self, index: int, suffix: str = ".json") -> Path:
-        """``plans/frame_NNNNNN<suffix>``: the plan made on frame ``index``."""
-        return self.plans_dir / frame_name(index, suffix)
-
-    def plan_files(self) -> list[Path]:
-        """The per-frame plans (``plans/frame_*.json``) in frame order."""
-        return sorted(self.plans_dir.glob("frame_*.json"))
-
-    def plans(self) -> dict[int, Path]:
-        """The per-frame plans by frame index, in frame order."""
-        return _numbered(self.plan_files(), "frame")
+    def plans(self) -> FrameFiles:
+        """``plans/``: the plan made on each frame (``.json``) and its figure (``.png``)."""
+        return FrameFiles(self.path / PLANS, ".json")
 
     @property
     def plans_summary_path(self) -> Path:
-        return self.plans_dir / SUMMARY
+        return self.plans.dir / SUMMARY
 
     # plan runs
     @property

@@ -121,7 +121,7 @@ def map_input(
     folder = RunFolder(out_dir)
     source = open_source(path, topic=topic)
     selection = _selection(source.count, frames, path)
-    for tmp_dir in (folder.path, folder.frames_dir):
+    for tmp_dir in (folder.path, folder.frames.dir):
         remove_temporaries(tmp_dir)
     scores = None
     if terrain is not None:
@@ -182,12 +182,12 @@ def _resume(run: _Run, force: bool) -> list[int]:
     run wants panels and its panel is missing, the panel is drawn from the saved map."""
     todo = []
     for index in run.selection:
-        npz = run.folder.frame_path(index)
+        npz = run.folder.frames.path(index)
         if force or not npz.is_file():
             todo.append(index)
             continue
         run.per_frame.append(_check_resumable(npz, run.cfg))
-        png = run.folder.frame_path(index, ".png")
+        png = run.folder.frames.path(index, ".png")
         if run.figures and not png.is_file():
             _write_panel(LocalMap.load(npz), png)
         run.result.skipped.append(index)
@@ -230,9 +230,9 @@ def _map_frames(run: _Run, source: Any, todo: list[int]) -> InputError | None:
 
 def _save_frame(run: _Run, local_map: LocalMap, index: int) -> None:
     """The frame's map, then its panel: a frame is done once its last file is in place."""
-    local_map.save(run.folder.frame_path(index))
+    local_map.save(run.folder.frames.path(index))
     if run.figures:
-        _write_panel(local_map, run.folder.frame_path(index, ".png"))
+        _write_panel(local_map, run.folder.frames.path(index, ".png"))
     if run.scores is not None:
         run.scores.add(index, local_map)
     run.per_frame.append(local_map.timings_s)
@@ -276,7 +276,7 @@ def _replay(
     """Bring the model and the memory to where mapping this (already mapped) frame left them."""
     from gpnav.ingest.preprocess import preprocess
 
-    existing = folder.frame_path(scan.index)
+    existing = folder.frames.path(scan.index)
     previous = LocalMap.load(existing) if existing.is_file() else None
     if previous is not None:
         model.warm_start(previous.hyperparameters)

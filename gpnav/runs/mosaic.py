@@ -27,7 +27,7 @@ def frame_files(map_dir: str | Path) -> list[Path]:
     folder = RunFolder(map_dir)
     if not folder.path.is_dir():
         raise InputError("no such map folder", folder.path)
-    files = folder.frame_files()
+    files = folder.frames.files()
     if not files:
         raise InputError("no map frames (frames/frame_*.npz) in this folder", folder.path)
     return files

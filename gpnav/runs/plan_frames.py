@@ -159,7 +159,7 @@ class _Planner:
         if self.force:
             return
         for index in indices:
-            path = self.folder.plan_path(index)
+            path = self.folder.plans.path(index)
             if not path.is_file():
                 continue
             doc = self._existing[index] = _read_doc(path)
@@ -176,7 +176,7 @@ class _Planner:
         goal_frame = "world" if local_map.pose is not None else "map"
         goal_map = goal_to_map(tuple(self.goal), local_map, goal_frame)
         digest = map_digest(local_map)
-        json_path, png = self.folder.plan_path(index), self.folder.plan_path(index, ".png")
+        json_path, png = self.folder.plans.path(index), self.folder.plans.path(index, ".png")
         doc = None
         if json_path.is_file() and not self.force:
             doc = self._existing.pop(index, None) or _read_doc(json_path)
@@ -289,7 +289,7 @@ def _plan_map_folder(
     force: bool,
     progress: Callable[[int, int], None] | None,
 ) -> SequenceRun:
-    files = folder.frames()
+    files = folder.frames.by_index()
     present = sorted(files)
     if not present:
         raise InputError("map folder holds no frames/frame_*.npz", folder.path)
@@ -342,7 +342,7 @@ def _plan_scan_input(
         # the float32 layers of the saved frame file, so the plan equals a plan made from it
         local_map.layers = {n: np.asarray(v, dtype=np.float32) for n, v in local_map.layers.items()}
         index = int(local_map.frame_index)
-        planner.plan(local_map, str(out.frame_path(index)))
+        planner.plan(local_map, str(out.frames.path(index)))
         if progress is not None:
             progress(len(planner.rows), total)
 
@@ -357,7 +357,7 @@ def _plan_scan_input(
         on_frame=on_frame,
     )
     for index in mapped.skipped:  # mapped by an earlier run: plan from the file
-        file = out.frame_path(index)
+        file = out.frames.path(index)
         planner.plan(LocalMap.load(file), str(file))
         if progress is not None:
             progress(len(planner.rows), total)
@@ -413,7 +413,7 @@ def _finish(
     if progress is not None:
         progress(total, total)
     return SequenceRun(
-        folder.path, folder.plans_dir, summary_path, rows, planner.written, planner.skipped, times
+        folder.path, folder.plans.dir, summary_path, rows, planner.written, planner.skipped, times
     )
 
 

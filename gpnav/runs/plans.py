@@ -45,11 +45,11 @@ def _strip_map_prefix(name: str) -> str:
 
 def _map_folder_frame(folder: RunFolder, frame: int | None) -> Path:
     if frame is not None:
-        path = folder.frame_path(frame)
+        path = folder.frames.path(frame)
         if not path.is_file():
             raise InputError(f"no frame {frame} in this map folder", folder.path)
         return path
-    frames = folder.frame_files()
+    frames = folder.frames.files()
     if not frames:
         raise InputError("map folder holds no frames/frame_*.npz", folder.path)
     return frames[-1]
@@ -99,7 +99,7 @@ def load_input_map(
         return LocalMap.load(file), str(file), _strip_map_prefix(path.name)
     if path.is_file() and path.suffix.lower() == ".npz" and npz_kind(path) != "scan":
         run = RunFolder(path.parent.parent)
-        if path.parent == run.frames_dir and run.is_map:
+        if path.parent == run.frames.dir and run.is_map:
             name = f"{_strip_map_prefix(run.path.name)}-{path.stem}"
         else:
             name = path.stem

@@ -51,7 +51,7 @@ class FrameScores:
     def entry(self, folder: RunFolder) -> dict[str, Any] | None:
         """The summary's ``truth`` entry over every frame file of ``folder`` (those not scored
         yet are read); None when no frame has a pose."""
-        for index, path in folder.frames().items():
+        for index, path in folder.frames.by_index().items():
             if index not in self.frames:
                 self.add(index, LocalMap.load(path))
         ordered = {k: self.frames[k] for k in sorted(self.frames)}

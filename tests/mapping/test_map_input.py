@@ -53,21 +53,21 @@ def test_sequence_writes_frames_summary_and_resumes(sequence: Path, tmp_path: Pa
     assert "too few" in result.failed[2] or "finite points" in result.failed[2]
     assert calls[-1] == (3, 3)
     for index in (0, 1):
-        local_map = LocalMap.load(RunFolder(out).frame_path(index))
+        local_map = LocalMap.load(RunFolder(out).frames.path(index))
         assert local_map.frame_index == index
         assert local_map.hyperparameters["lengthscale_m"] > 0
         assert local_map.pose is not None and local_map.timings_s["total"] > 0
-    assert not RunFolder(out).frame_path(0, ".png").exists()
+    assert not RunFolder(out).frames.path(0, ".png").exists()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frame_count"] == 2 and summary["gpnav_version"] == __version__
     assert summary["attitude_source"] == "file"
     assert summary["config"]["sgp"]["iterations"] == 15
     assert set(summary["stage_times_s"]["total"]) == {"median_s", "p95_s", "frames"}
 
-    before = RunFolder(out).frame_path(0).stat().st_mtime_ns
+    before = RunFolder(out).frames.path(0).stat().st_mtime_ns
     again = map_input(sequence, out, CFG, figures=False)
     assert again.skipped == [0, 1] and again.written == [] and list(again.failed) == [2]
-    assert RunFolder(out).frame_path(0).stat().st_mtime_ns == before
+    assert RunFolder(out).frames.path(0).stat().st_mtime_ns == before
     assert again.timings_s["fit"]["frames"] == 2  # read back from the frames
 
     with pytest.raises(ConfigError, match="different configuration"):
@@ -82,7 +82,7 @@ def test_sequence_writes_frames_summary_and_resumes(sequence: Path, tmp_path: Pa
 
     forced = map_input(sequence, out, CFG, frames=slice(1, 2), figures=True, force=True)
     assert forced.written == [1] and forced.frame_count == 1
-    assert RunFolder(out).frame_path(1, ".png").stat().st_size > 10_000
+    assert RunFolder(out).frames.path(1, ".png").stat().st_size > 10_000
 
 
 def test_map_command(sequence: Path, tmp_path: Path) -> None:
@@ -139,7 +139,7 @@ def test_resume_after_a_kill_finishes_missing_panels_and_removes_temporaries(
     assert first.written == [0, 1]
     # What a SIGKILL between a frame's map and its panel leaves: the .npz, no .png, and the
     # panel's (and the summary's) temporary files, never renamed.
-    RunFolder(out).frame_path(1, ".png").unlink()
+    RunFolder(out).frames.path(1, ".png").unlink()
     leftovers = [
         out / "frames" / ".frame_000001.png.k1ll3d_0.tmp.png",
         out / "frames" / ".frame_000002.npz.abcd1234.tmp.npz",
@@ -149,15 +149,17 @@ def test_resume_after_a_kill_finishes_missing_panels_and_removes_temporaries(
         p.write_bytes(b"")
     keep = out / "frames" / "notes.txt"  # not ours: left alone
     keep.write_text("mine")
-    npz_mtime = RunFolder(out).frame_path(1).stat().st_mtime_ns
+    npz_mtime = RunFolder(out).frames.path(1).stat().st_mtime_ns
 
     again = map_input(sequence, out, CFG, frames=slice(0, 2), figures=True)
     assert again.skipped == [0, 1] and again.written == []
-    assert RunFolder(out).frame_path(1, ".png").stat().st_size > 10_000  # drawn from the saved map
-    assert RunFolder(out).frame_path(1).stat().st_mtime_ns == npz_mtime  # the map is not recomputed
+    assert RunFolder(out).frames.path(1, ".png").stat().st_size > 10_000  # drawn from the saved map
+    assert (
+        RunFolder(out).frames.path(1).stat().st_mtime_ns == npz_mtime
+    )  # the map is not recomputed
     assert not any(p.exists() for p in leftovers) and keep.read_text() == "mine"
 
     # Without --figures a missing panel is not wanted, so the frame is done as it is.
-    RunFolder(out).frame_path(0, ".png").unlink()
+    RunFolder(out).frames.path(0, ".png").unlink()
     assert map_input(sequence, out, CFG, frames=slice(0, 1), figures=False).skipped == [0]
-    assert not RunFolder(out).frame_path(0, ".png").exists()
+    assert not RunFolder(out).frames.path(0, ".png").exists()

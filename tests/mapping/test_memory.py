@@ -88,8 +88,8 @@ def test_a_resumed_sequence_equals_an_uninterrupted_one(tmp_path: Path, make_sca
     resumed = map_input(folder, part, CFG, figures=False)
     assert resumed.skipped == [0, 1] and resumed.written == [2, 3]
     for index in (2, 3):
-        a = LocalMap.load(RunFolder(whole).frame_path(index))
-        b = LocalMap.load(RunFolder(part).frame_path(index))
+        a = LocalMap.load(RunFolder(whole).frames.path(index))
+        b = LocalMap.load(RunFolder(part).frames.path(index))
         np.testing.assert_allclose(a["elevation"], b["elevation"], atol=1e-4)
 
 
@@ -124,8 +124,8 @@ def test_a_resumed_sequence_remembers_the_drops_it_replays(tmp_path: Path, make_
     map_input(folder, whole, CFG, figures=False)
     map_input(folder, part, CFG, frames=slice(0, 3), figures=False)
     map_input(folder, part, CFG, figures=False)
-    a = LocalMap.load(RunFolder(whole).frame_path(3))
-    b = LocalMap.load(RunFolder(part).frame_path(3))
+    a = LocalMap.load(RunFolder(whole).frames.path(3))
+    b = LocalMap.load(RunFolder(part).frames.path(3))
     assert a["negative_obstacle"].sum() > 0
     np.testing.assert_array_equal(a["negative_obstacle"], b["negative_obstacle"])
     np.testing.assert_array_equal(a["drop"], b["drop"])
