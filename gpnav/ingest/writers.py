@@ -135,6 +135,47 @@ class _Messages:
         return t["tf2_msgs/msg/TFMessage"](transforms=[stamped])
 
 
+class BagWriter:
+    """A bag of ``kind`` (one of ``BAG_KINDS``) at ``path``, written message by message:
+    ``build`` makes the messages, ``put`` writes one and adds its topic's connection on the
+    topic's first message. ``compress``: zstd storage compression (ROS2 only). A context
+    manager, as rosbags' writers are."""
+
+    def __init__(self, path: Path, kind: str, compress: bool = False) -> None:
+        from rosbags.rosbag1 import Writer as Writer1
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
+        from rosbags.rosbag2 import Writer as Writer2
+
+        ros1 = kind == "ros1"
+        self._store = _typestore(kind)
+        self.build = _Messages(self._store, ros1=ros1)
+        self._serialize = self._store.serialize_ros1 if ros1 else self._store.serialize_cdr
+        if ros1:
+            self._writer: Any = Writer1(path)
+        else:
+            plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
+            self._writer = Writer2(path, version=9, storage_plugin=plugin)
+            if compress:
+                mode = CompressionMode.STORAGE if kind == "mcap" else CompressionMode.MESSAGE
+                self._writer.set_compression(mode, CompressionFormat.ZSTD)
+        self._connections: dict[str, Any] = {}
+
+    def __enter__(self) -> BagWriter:
+        self._writer.__enter__()
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self._writer.__exit__(*exc_info)
+
+    def put(self, topic: str, msgtype: str, msg: Any, stamp_ns: int) -> None:
+        """Write ``msg`` (of ``msgtype``) on ``topic`` at ``stamp_ns``."""
+        if topic not in self._connections:
+            self._connections[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=self._store
+            )
+        self._writer.write(self._connections[topic], stamp_ns, self._serialize(msg, msgtype))
+
+
 def write_bag(
     path: str | Path,
     scans: Iterable[Scan],
@@ -153,54 +194,29 @@ def write_bag(
     ``"mcap"`` (a ROS2 bag folder). Attitude messages share each cloud's stamp; Odometry and tf
     are written only for scans with a known position (tf: with attitude). ``compress``: zstd
     storage compression (ROS2 only; MCAP compresses its chunks). Returns ``path``."""
-    from rosbags.rosbag1 import Writer as Writer1
-    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
-    from rosbags.rosbag2 import Writer as Writer2
-
     if kind not in BAG_KINDS:
         raise ValueError(f"bag kind must be one of {BAG_KINDS}, got {kind!r}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    store = _typestore(kind)
-    build = _Messages(store, ros1=kind == "ros1")
-    serialize = store.serialize_ros1 if kind == "ros1" else store.serialize_cdr
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
     target = tmp / path.name
     try:
-        if kind == "ros1":
-            writer = Writer1(target)
-        else:
-            plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
-            writer = Writer2(target, version=9, storage_plugin=plugin)
-            if compress:
-                mode = CompressionMode.STORAGE if kind == "mcap" else CompressionMode.MESSAGE
-                writer.set_compression(mode, CompressionFormat.ZSTD)
-        with writer:
-            connections: dict[str, Any] = {}
-
-            def put(topic: str, msgtype: str, msg: Any, stamp_ns: int) -> None:
-                if topic not in connections:
-                    connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
-                writer.write(connections[topic], stamp_ns, serialize(msg, msgtype))
-
+        with BagWriter(target, kind, compress) as bag:
+            build = bag.build
             for scan in scans:
                 stamp = int(scan.stamp_ns)
                 if scan.has_attitude:
                     if imu_topic:
                         msg = build.imu(scan, frame_id, imu_gravity_only)
-                        put(imu_topic, "sensor_msgs/msg/Imu", msg, stamp)
+                        bag.put(imu_topic, "sensor_msgs/msg/Imu", msg, stamp)
                     if odom_topic and scan.position is not None:
                         msg = build.odometry(scan, fixed_frame, frame_id)
-                        put(odom_topic, "nav_msgs/msg/Odometry", msg, stamp)
+                        bag.put(odom_topic, "nav_msgs/msg/Odometry", msg, stamp)
                     if tf:
-                        put(
-                            "/tf",
-                            "tf2_msgs/msg/TFMessage",
-                            build.tf(scan, fixed_frame, frame_id),
-                            stamp,
-                        )
+                        msg = build.tf(scan, fixed_frame, frame_id)
+                        bag.put("/tf", "tf2_msgs/msg/TFMessage", msg, stamp)
                 cloud = build.cloud(scan, frame_id, layout)
-                put(cloud_topic, "sensor_msgs/msg/PointCloud2", cloud, stamp)
+                bag.put(cloud_topic, "sensor_msgs/msg/PointCloud2", cloud, stamp)
         if path.is_dir():
             shutil.rmtree(path)
         os.replace(target, path)

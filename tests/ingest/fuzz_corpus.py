@@ -320,20 +320,8 @@ def hostile_bag(
     quat: str | None = None,
 ) -> Path:
     """A bag whose cloud header or attitude messages hold hostile values (written by rosbags)."""
-    from rosbags.rosbag1 import Writer as Writer1
-    from rosbags.rosbag2 import StoragePlugin
-    from rosbags.rosbag2 import Writer as Writer2
+    from gpnav.ingest.writers import BagWriter
 
-    from gpnav.ingest.writers import _Messages, _typestore
-
-    store = _typestore(kind)
-    build = _Messages(store, ros1=kind == "ros1")
-    serialize = store.serialize_ros1 if kind == "ros1" else store.serialize_cdr
-    if kind == "ros1":
-        writer = Writer1(path)
-    else:
-        plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
-        writer = Writer2(path, version=9, storage_plugin=plugin)
     bad_q = {
         "zero": np.zeros(4),
         "inf": np.array([0.0, 0.0, np.inf, 1.0]),
@@ -341,14 +329,8 @@ def hostile_bag(
         "norm 3": np.array([0.0, 0.0, 0.0, 3.0]),
     }
     q_name = quat or list(bad_q)[int(rng.integers(len(bad_q)))]
-    with writer:
-        conns: dict[str, object] = {}
-
-        def put(topic: str, msgtype: str, msg: object, stamp: int) -> None:
-            if topic not in conns:
-                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(conns[topic], stamp, serialize(msg, msgtype))
-
+    with BagWriter(path, kind) as bag:
+        build = bag.build
         for i, scan in enumerate(scans):
             stamp = int(scan.stamp_ns)
             imu = build.imu(scan, "velodyne", False)
@@ -377,10 +359,10 @@ def hostile_bag(
                     cloud.fields[0].count = 2**31
                 elif what == "no z field":
                     cloud.fields = cloud.fields[:2]
-            put("/imu/data", "sensor_msgs/msg/Imu", imu, stamp)
+            bag.put("/imu/data", "sensor_msgs/msg/Imu", imu, stamp)
             if what.startswith("odometry"):
-                put("/odom", "nav_msgs/msg/Odometry", odom, stamp)
-            put("/velodyne_points", "sensor_msgs/msg/PointCloud2", cloud, stamp)
+                bag.put("/odom", "nav_msgs/msg/Odometry", odom, stamp)
+            bag.put("/velodyne_points", "sensor_msgs/msg/PointCloud2", cloud, stamp)
     return path
 
 
