@@ -83,20 +83,24 @@ class RunFolder:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        # map runs: the frames, the summary (a trial run's too), the per-frame plans
+        self.frames = FrameFiles(self.path / FRAMES, ".npz")
+        self.summary_path = self.path / SUMMARY
+        self.plans = FrameFiles(self.path / PLANS, ".json")
+        self.plans_summary_path = self.plans.dir / SUMMARY
+        # plan runs
+        self.plan_json = self.path / f"{PLAN}.json"
+        self.plan_png = self.path / f"{PLAN}.png"
+        # where `gpnav mosaic` writes a map run's mosaic by default; a mosaic folder's files
+        self.mosaic_dir = self.path / MOSAIC
+        self.mosaic_npz = self.path / f"{MOSAIC}.npz"
+        self.mosaic_png = self.path / f"{MOSAIC}.png"
+        # trial runs and sweeps
+        self.trials_csv = self.path / TRIALS_CSV
+        self.sweep_csv = self.path / SWEEP_CSV
 
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r})"
-
-    # map runs
-    @property
-    def frames(self) -> FrameFiles:
-        """``frames/``: the frame maps (``.npz``) and their panels (``.png``)."""
-        return FrameFiles(self.path / FRAMES, ".npz")
-
-    @property
-    def summary_path(self) -> Path:
-        """``summary.json``: a map run's or a trial run's summary."""
-        return self.path / SUMMARY
 
     def summary(self) -> dict[str, Any]:
         """The contents of ``summary.json``; ``InputError`` when it is missing or no object."""
@@ -107,44 +111,11 @@ class RunFolder:
         """True for a folder of `gpnav map` (``frames/`` beside ``summary.json``)."""
         return self.frames.dir.is_dir() and self.summary_path.is_file()
 
-    # per-frame plans of a map run
     @property
-    def plans(self) -> FrameFiles:
-        """``plans/``: the plan made on each frame (``.json``) and its figure (``.png``)."""
-        return FrameFiles(self.path / PLANS, ".json")
+    def is_sweep(self) -> bool:
+        return self.sweep_csv.is_file()
 
-    @property
-    def plans_summary_path(self) -> Path:
-        return self.plans.dir / SUMMARY
-
-    # plan runs
-    @property
-    def plan_json(self) -> Path:
-        return self.path / f"{PLAN}.json"
-
-    @property
-    def plan_png(self) -> Path:
-        return self.path / f"{PLAN}.png"
-
-    # mosaics
-    @property
-    def mosaic_dir(self) -> Path:
-        """Where `gpnav mosaic` writes a map run's mosaic by default."""
-        return self.path / MOSAIC
-
-    @property
-    def mosaic_npz(self) -> Path:
-        return self.path / f"{MOSAIC}.npz"
-
-    @property
-    def mosaic_png(self) -> Path:
-        return self.path / f"{MOSAIC}.png"
-
-    # trial runs
-    @property
-    def trials_csv(self) -> Path:
-        return self.path / TRIALS_CSV
-
+    # a trial run's files by trial
     def trajectory_path(self, trial: int) -> Path:
         """``trajectories/trial_NNN.npz``: trial ``trial``'s trajectory and plans."""
         return self.path / TRAJECTORIES / f"{trial_name(trial)}.npz"
@@ -156,15 +127,6 @@ class RunFolder:
     def bag_path(self, trial: int) -> Path:
         """``bags/trial_NNN``: the bag of trial ``trial``'s scans (``record``)."""
         return self.path / BAGS / trial_name(trial)
-
-    # sweeps
-    @property
-    def sweep_csv(self) -> Path:
-        return self.path / SWEEP_CSV
-
-    @property
-    def is_sweep(self) -> bool:
-        return self.sweep_csv.is_file()
 
     def kind(self) -> str | None:
         """'trial', 'map' or 'plan' (module docstring), None for any other folder."""
