@@ -7,6 +7,7 @@ import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
@@ -149,6 +150,7 @@ def topic_option() -> Any:
     )
 
 
+ConfigOption = Annotated[Path | None, typer.Option("--config", help="YAML or TOML configuration.")]
 WorkersOption = Annotated[
     int | None,
     typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),

@@ -8,7 +8,14 @@ from typing import Annotated
 
 import typer
 
-from gpnav_cli.common import cli_errors, console, err_console, parse_xy, progress_bar
+from gpnav_cli.common import (
+    ConfigOption,
+    cli_errors,
+    console,
+    err_console,
+    parse_xy,
+    progress_bar,
+)
 
 
 @cli_errors
@@ -56,9 +63,7 @@ def plan(
             "--iterations", min=0, max=1_000_000, help="RRT* iterations (planner.iterations)."
         ),
     ] = None,
-    config: Annotated[
-        Path | None, typer.Option("--config", help="YAML or TOML configuration.")
-    ] = None,
+    config: ConfigOption = None,
     topic: Annotated[
         str | None, typer.Option("--topic", help="PointCloud2 topic of a bag (with --frames).")
     ] = None,

@@ -11,6 +11,7 @@ import typer
 from gpnav_cli.common import (
     AddressOption,
     BackendOption,
+    ConfigOption,
     WorkersOption,
     cli_errors,
     console,
@@ -54,9 +55,7 @@ def trial(
     record: Annotated[
         bool, typer.Option("--record", help="Also write each trial's scans as a ROS2 MCAP bag.")
     ] = False,
-    config: Annotated[
-        Path | None, typer.Option("--config", help="YAML or TOML configuration.")
-    ] = None,
+    config: ConfigOption = None,
     terrain: Annotated[
         Path | None,
         typer.Option("--terrain", help="A DEM (.npz/.npy/.png) or mesh (.dae/.obj/.stl/folder)."),
