@@ -8,6 +8,7 @@ writer's reshaping."""
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -17,10 +18,10 @@ from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
 from gpnav.atomic import write_json, write_npz
+from gpnav.evaluation.baselines import path_plan
 from gpnav.grid import GridGeometry, map_to_world_xy
 from gpnav.mapping.local_map import LAYERS, LocalMap
 from gpnav.planning.document import plan_document
-from gpnav.planning.rrt_star import PlanResult
 from gpnav.runs.export import export_runs
 from gpnav.runs.folder import RunFolder
 from gpnav.runs.plans import write_plan
@@ -57,26 +58,6 @@ def make_frame(index: int, pose: np.ndarray | None) -> LocalMap:
     )
 
 
-def plan_result(waypoints: np.ndarray) -> PlanResult:
-    empty = np.zeros((0, 3))
-    return PlanResult(
-        status="goal",
-        waypoints=waypoints,
-        goal_reached=True,
-        subgoal=None,
-        frontier_nodes=empty,
-        edge_nodes=empty,
-        nodes=waypoints,
-        parents=np.arange(len(waypoints)) - 1,
-        iterations=10,
-        tree_size=len(waypoints),
-        cost=1.0,
-        max_traversability=0.2,
-        time_s=0.01,
-        seed=0,
-    )
-
-
 @pytest.fixture(scope="module")
 def folders(tmp_path_factory) -> dict[str, Path]:
     """A map folder (3 frames, per-frame plans in plans/), a plan folder, a trial folder."""
@@ -87,12 +68,12 @@ def folders(tmp_path_factory) -> dict[str, Path]:
         m.save(map_dir / "frames" / f"frame_{m.frame_index:06d}.npz")
     write_json(map_dir / "summary.json", {"frame_count": len(maps)})
     path_map = np.array([[0.0, 0.0, -0.5], [0.4, 0.1, -0.45], [0.8, 0.5, -0.4]])
+    plan = path_plan(path_map, goal_reached=True, cost=1.0, t0=time.perf_counter(), seed=0)
     for m, frame in ((maps[1], "world"), (maps[2], "map")):  # as `gpnav plan --frames` writes
-        doc = plan_document(plan_result(path_map), m, (1.0, 1.0), frame)
+        doc = plan_document(plan, m, (1.0, 1.0), frame)
         write_json(map_dir / "plans" / f"frame_{m.frame_index:06d}.json", doc)
     plan_dir = root / "plan-asym"
     source = map_dir / "frames" / "frame_000000.npz"
-    plan = plan_result(path_map)
     doc = plan_document(plan, maps[0], (2.0, -1.0), "world", source=str(source))
     plan_run = RunFolder(plan_dir)
     write_plan(plan_run.plan_json, doc, maps[0], plan, figure=plan_run.plan_png)
