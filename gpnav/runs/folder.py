@@ -17,6 +17,7 @@ A folder is a trial run when it holds ``trials.csv``, else a map run when it hol
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -56,36 +57,50 @@ def _numbered(files: list[Path], prefix: str) -> dict[int, Path]:
     return out
 
 
+@dataclass(frozen=True)
+class FrameFiles:
+    """A folder of one file a frame, ``frame_NNNNNN<suffix>``: a map run's ``frames/`` or
+    ``plans/``."""
+
+    dir: Path
+    suffix: str
+
+    def path(self, index: int, suffix: str | None = None) -> Path:
+        """``frame_NNNNNN<suffix>`` of frame ``index`` (by default the folder's own suffix)."""
+        return self.dir / frame_name(index, suffix or self.suffix)
+
+    def files(self) -> list[Path]:
+        """The frame files (``frame_*<suffix>``) in name order, so frame order."""
+        return sorted(self.dir.glob(f"frame_*{self.suffix}"))
+
+    def by_index(self) -> dict[int, Path]:
+        """The frame files by frame index, in frame order."""
+        return _numbered(self.files(), "frame")
+
+
 class RunFolder:
     """One run folder at ``path`` (module docstring): its files by name, and what it holds."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        # map runs: the frames, the summary (a trial run's too), the per-frame plans
+        self.frames = FrameFiles(self.path / FRAMES, ".npz")
+        self.summary_path = self.path / SUMMARY
+        self.plans = FrameFiles(self.path / PLANS, ".json")
+        self.plans_summary_path = self.plans.dir / SUMMARY
+        # plan runs
+        self.plan_json = self.path / f"{PLAN}.json"
+        self.plan_png = self.path / f"{PLAN}.png"
+        # where `gpnav mosaic` writes a map run's mosaic by default; a mosaic folder's files
+        self.mosaic_dir = self.path / MOSAIC
+        self.mosaic_npz = self.path / f"{MOSAIC}.npz"
+        self.mosaic_png = self.path / f"{MOSAIC}.png"
+        # trial runs and sweeps
+        self.trials_csv = self.path / TRIALS_CSV
+        self.sweep_csv = self.path / SWEEP_CSV
 
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r})"
-
-    # map runs
-    @property
-    def frames_dir(self) -> Path:
-        return self.path / FRAMES
-
-    def frame_path(self, index: int, suffix: str = ".npz") -> Path:
-        """``frames/frame_NNNNNN<suffix>`` of frame ``index``."""
-        return self.frames_dir / frame_name(index, suffix)
-
-    def frame_files(self) -> list[Path]:
-        """The frame files (``frames/frame_*.npz``) in name order, so frame order."""
-        return sorted(self.frames_dir.glob("frame_*.npz"))
-
-    def frames(self) -> dict[int, Path]:
-        """The frame files by frame index, in frame order."""
-        return _numbered(self.frame_files(), "frame")
-
-    @property
-    def summary_path(self) -> Path:
-        """``summary.json``: a map run's or a trial run's summary."""
-        return self.path / SUMMARY
 
     def summary(self) -> dict[str, Any]:
         """The contents of ``summary.json``; ``InputError`` when it is missing or no object."""
@@ -94,57 +109,13 @@ class RunFolder:
     @property
     def is_map(self) -> bool:
         """True for a folder of `gpnav map` (``frames/`` beside ``summary.json``)."""
-        return self.frames_dir.is_dir() and self.summary_path.is_file()
-
-    # per-frame plans of a map run
-    @property
-    def plans_dir(self) -> Path:
-        return self.path / PLANS
-
-    def plan_path(self, index: int, suffix: str = ".json") -> Path:
-        """``plans/frame_NNNNNN<suffix>``: the plan made on frame ``index``."""
-        return self.plans_dir / frame_name(index, suffix)
-
-    def plan_files(self) -> list[Path]:
-        """The per-frame plans (``plans/frame_*.json``) in frame order."""
-        return sorted(self.plans_dir.glob("frame_*.json"))
-
-    def plans(self) -> dict[int, Path]:
-        """The per-frame plans by frame index, in frame order."""
-        return _numbered(self.plan_files(), "frame")
+        return self.frames.dir.is_dir() and self.summary_path.is_file()
 
     @property
-    def plans_summary_path(self) -> Path:
-        return self.plans_dir / SUMMARY
+    def is_sweep(self) -> bool:
+        return self.sweep_csv.is_file()
 
-    # plan runs
-    @property
-    def plan_json(self) -> Path:
-        return self.path / f"{PLAN}.json"
-
-    @property
-    def plan_png(self) -> Path:
-        return self.path / f"{PLAN}.png"
-
-    # mosaics
-    @property
-    def mosaic_dir(self) -> Path:
-        """Where `gpnav mosaic` writes a map run's mosaic by default."""
-        return self.path / MOSAIC
-
-    @property
-    def mosaic_npz(self) -> Path:
-        return self.path / f"{MOSAIC}.npz"
-
-    @property
-    def mosaic_png(self) -> Path:
-        return self.path / f"{MOSAIC}.png"
-
-    # trial runs
-    @property
-    def trials_csv(self) -> Path:
-        return self.path / TRIALS_CSV
-
+    # a trial run's files by trial
     def trajectory_path(self, trial: int) -> Path:
         """``trajectories/trial_NNN.npz``: trial ``trial``'s trajectory and plans."""
         return self.path / TRAJECTORIES / f"{trial_name(trial)}.npz"
@@ -156,15 +127,6 @@ class RunFolder:
     def bag_path(self, trial: int) -> Path:
         """``bags/trial_NNN``: the bag of trial ``trial``'s scans (``record``)."""
         return self.path / BAGS / trial_name(trial)
-
-    # sweeps
-    @property
-    def sweep_csv(self) -> Path:
-        return self.path / SWEEP_CSV
-
-    @property
-    def is_sweep(self) -> bool:
-        return self.sweep_csv.is_file()
 
     def kind(self) -> str | None:
         """'trial', 'map' or 'plan' (module docstring), None for any other folder."""
