@@ -20,6 +20,10 @@ class InputError(GpnavError):
         super().__init__(f"{path}: {message}" if path is not None else message)
 
 
+class InputWarning(UserWarning):
+    """Input gpnav reads but that is not quite as its format says (the CLI prints one line)."""
+
+
 class ConfigError(GpnavError):
     """A configuration file or option that gpnav cannot use (unknown key, wrong type)."""
 

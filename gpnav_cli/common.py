@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import math
 import sys
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Annotated, Any, TypeVar
@@ -21,14 +22,26 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def cli_errors(fn: F) -> F:
-    """Turn gpnav's own errors into one line on stderr and exit code 2, never a traceback."""
+    """Turn gpnav's own errors into one line on stderr and exit code 2, never a traceback, and
+    its input warnings into one line each."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from gpnav.errors import GpnavError
+        from gpnav.errors import GpnavError, InputWarning
+
+        show = warnings.showwarning
+
+        def one_line(message, category, *rest, **kw) -> None:  # noqa: ANN001
+            if issubclass(category, InputWarning):
+                err_console.print(f"gpnav: warning: {message}", markup=False)
+            else:
+                show(message, category, *rest, **kw)
 
         try:
-            return fn(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.simplefilter("default", InputWarning)  # once per message
+                warnings.showwarning = one_line
+                return fn(*args, **kwargs)
         except GpnavError as exc:
             err_console.print(f"gpnav: error: {exc}", markup=False)
             raise typer.Exit(2) from None
@@ -159,4 +172,27 @@ BackendOption = Annotated[
 AddressOption = Annotated[
     str | None,
     typer.Option("--address", help="Ray cluster address (default: a local Ray for the run)."),
+]
+
+
+TerrainResolutionOption = Annotated[
+    float | None,
+    typer.Option(
+        "--terrain-resolution",
+        min=0.001,
+        max=100.0,
+        callback=finite,
+        help="Terrain raster cell in m: of a mesh or LAS/LAZ cloud (default 0.1); the cell size "
+        "a .npy or .png DEM needs.",
+    ),
+]
+HeightScaleOption = Annotated[
+    float | None,
+    typer.Option(
+        "--height-scale",
+        min=1e-9,
+        max=1e4,
+        callback=finite,
+        help="Metres per count of a .png DEM.",
+    ),
 ]

@@ -32,6 +32,7 @@ class Scenario:
     terrain_path: Path | None = None
     apron_m: float = 0.0
     preset: str | None = None  # the environment preset under the configuration ("A", "B")
+    terrain_options: dict[str, float] | None = None  # resolution_m, height_scale given
 
     def default_dir(self, method: str = "gp-rrt") -> Path:
         """``reports/trial-<where>-<label>``, suffixed ``-<method>[-<localisation>]`` for all
@@ -58,12 +59,16 @@ def resolve_scenario(
     overrides: dict[str, Any] | None = None,
     apron_m: float = 0.0,
     preset: str | None = None,
+    terrain_resolution_m: float | None = None,
+    height_scale: float | None = None,
 ) -> Scenario:
     """The scenario a user asked for; ``InputError`` when the choice does not add up.
 
     ``apron_m`` extends a loaded terrain with its border heights (see ``load_terrain``);
     ``preset`` ("A" or "B") the environment preset to apply (default: the environment's own, none
-    for a loaded terrain)."""
+    for a loaded terrain); ``terrain_resolution_m`` the raster cell of a mesh or LAS/LAZ terrain
+    (0.1 m by default) and the cell size of a .npy or .png DEM; ``height_scale`` a .png's metres
+    per count."""
     from gpnav.simulation.environments import ENV_PRESETS
     from gpnav.simulation.environments import task as get_task
 
@@ -85,19 +90,24 @@ def resolve_scenario(
     goal_xy = goal_xy or (chosen.goal_xy if chosen else None)
     if start_xy is None or goal_xy is None:
         raise InputError("give --task, or both --start X,Y and --goal X,Y")
-    if preset is not None:
-        preset = preset.strip().upper()
-        if preset not in ENV_PRESETS:
-            raise InputError(f"unknown preset {preset!r} (known: {', '.join(ENV_PRESETS)})")
-    else:
-        preset = env
-    base = merge(GpnavConfig(), ENV_PRESETS[preset]) if preset is not None else GpnavConfig()
-    cfg = load_config(config_path, overrides, base)
+    preset = check_preset(preset) if preset is not None else env
+    cfg = preset_config(preset, config_path, overrides)
     terrain = None
+    options = {
+        k: v
+        for k, v in (("resolution_m", terrain_resolution_m), ("height_scale", height_scale))
+        if v is not None
+    }
     if terrain_path is not None:
         from gpnav.simulation.loaders import load_terrain
 
-        terrain = load_terrain(terrain_path, apron_m=apron_m)
+        terrain = load_terrain(
+            terrain_path,
+            resolution_m=terrain_resolution_m or 0.1,
+            cell_size_m=terrain_resolution_m,
+            height_scale=height_scale,
+            apron_m=apron_m,
+        )
     return Scenario(
         cfg=cfg,
         start_xy=start_xy,
@@ -114,4 +124,28 @@ def resolve_scenario(
         terrain_path=None if terrain_path is None else Path(terrain_path),
         apron_m=apron_m if terrain_path is not None else 0.0,
         preset=preset,
+        terrain_options=options or None,
     )
+
+
+def check_preset(preset: str) -> str:
+    """``preset`` as an environment preset's name ("A", "B"); ``InputError`` otherwise."""
+    from gpnav.simulation.environments import ENV_PRESETS
+
+    name = preset.strip().upper()
+    if name not in ENV_PRESETS:
+        raise InputError(f"unknown preset {preset!r} (known: {', '.join(ENV_PRESETS)})")
+    return name
+
+
+def preset_config(
+    preset: str | None,
+    config_path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> GpnavConfig:
+    """The configuration: environment ``preset``'s values (none for None), then the file at
+    ``config_path``, then ``overrides``."""
+    from gpnav.simulation.environments import ENV_PRESETS
+
+    base = merge(GpnavConfig(), ENV_PRESETS[preset]) if preset is not None else GpnavConfig()
+    return load_config(config_path, overrides, base)

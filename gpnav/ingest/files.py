@@ -8,19 +8,21 @@ PCD carries the attitude in its standard ``VIEWPOINT tx ty tz qw qx qy qz`` head
 sensor pose); the identity viewpoint, Open3D's default, means "unknown". PCD files have no stamp.
 
 Neither reader trusts its file: a PCD header is checked against the file's size before Open3D
-reads it, an NPZ is read through ``gpnav.npzfile`` (headers against members, a size cap), and
-every array's dtype, shape and values are checked; anything wrong is an ``InputError`` naming
-the file and the problem.
+reads it (a binary file whose data runs longer than its header declares is read as PCL reads it,
+the declared points, with one ``InputWarning``; a shorter one is refused), an NPZ is read
+through ``gpnav.npzfile`` (headers against members, a size cap), and every array's dtype, shape
+and values are checked; anything wrong is an ``InputError`` naming the file and the problem.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from gpnav.errors import InputError, first_line
+from gpnav.errors import InputError, InputWarning, first_line
 from gpnav.ingest.attitude import first_bad_quaternion
 from gpnav.ingest.scan import finite_rows
 from gpnav.npzfile import load_npz
@@ -184,11 +186,13 @@ def _pcd_header(path: Path, size: int) -> PcdHeader:
     for name, t, sz in zip(fields, types, sizes, strict=True):
         if sz not in _PCD_SIZES.get(t, ()):
             raise InputError(f"bad PCD header: field {name!r} has TYPE {t} and SIZE {sz}", path)
-    (width,) = _pcd_ints(values.get("WIDTH", [])[:1], "WIDTH", path, 1)
-    (height,) = _pcd_ints(values.get("HEIGHT", ["1"])[:1], "HEIGHT", path, 1)
+    (width,) = _pcd_ints(values.get("WIDTH", [])[:1], "WIDTH", path)
+    (height,) = _pcd_ints(values.get("HEIGHT", ["1"])[:1], "HEIGHT", path)
     (points,) = _pcd_ints(values.get("POINTS", [str(width * height)])[:1], "POINTS", path)
     if points != width * height:
         raise InputError(f"bad PCD header: POINTS {points} is not WIDTH x HEIGHT", path)
+    if points == 0:
+        raise InputError(f"PCD holds no points (WIDTH {width}, HEIGHT {height})", path)
     if points > MAX_POINTS:
         raise InputError(f"PCD declares {points} points (at most {MAX_POINTS:,})", path)
     viewpoint = None
@@ -205,7 +209,14 @@ def _pcd_header(path: Path, size: int) -> PcdHeader:
     data_bytes = size - header.data_offset
     if kind == "binary":
         need = points * header.point_bytes
-        if data_bytes != need:
+        if data_bytes > need:  # PCL reads the declared points and ignores the rest
+            warnings.warn(
+                f"{path}: PCD data holds {data_bytes} bytes, {data_bytes - need} more than its "
+                f"header's {points} points ({need} bytes); reading the declared points",
+                InputWarning,
+                stacklevel=2,
+            )
+        elif data_bytes < need:
             raise InputError(
                 f"PCD data holds {data_bytes} bytes, its header declares {points} points "
                 f"({need} bytes)",

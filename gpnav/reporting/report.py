@@ -50,9 +50,12 @@ class ReportResult:
     runs: list[Path]
 
 
-def resolve_terrain(spec: str | Path | None) -> Terrain | None:
+def resolve_terrain(
+    spec: str | Path | None, options: dict[str, float] | None = None
+) -> Terrain | None:
     """A terrain from an environment name (A, B), ``sample`` (the sample data's terrain) or a
-    terrain file (DEM or mesh, via the loaders); None for None."""
+    terrain file (DEM, LiDAR cloud or mesh, via the loaders, with the ``resolution_m`` and
+    ``height_scale`` of ``options`` a trial recorded); None for None."""
     if spec is None:
         return None
     text = str(spec)
@@ -66,7 +69,14 @@ def resolve_terrain(spec: str | Path | None) -> Terrain | None:
         return environment(text)
     from gpnav.simulation.loaders import load_terrain
 
-    return load_terrain(Path(text))
+    options = options or {}
+    resolution = options.get("resolution_m")
+    return load_terrain(
+        Path(text),
+        resolution_m=resolution or 0.1,
+        cell_size_m=resolution,
+        height_scale=options.get("height_scale"),
+    )
 
 
 def _trial_terrain(run: TrialRun, cache: dict[str, Terrain | None]) -> Terrain | None:
@@ -75,10 +85,11 @@ def _trial_terrain(run: TrialRun, cache: dict[str, Terrain | None]) -> Terrain |
     if not spec:
         return None
     apron = float(run.summary.get("terrain_apron_m") or 0.0)
-    key = f"{spec}|{apron}"
+    options = run.summary.get("terrain_options") or {}
+    key = f"{spec}|{apron}|{sorted(options.items())}"
     if key not in cache:
         try:
-            terrain = resolve_terrain(str(spec))
+            terrain = resolve_terrain(str(spec), options)
             cache[key] = terrain.with_apron(apron) if terrain is not None else None
         except InputError:
             cache[key] = None

@@ -8,7 +8,9 @@ Outputs in ``out_dir`` (each written atomically):
 - ``trajectories/trial_NNN.npz``: the trajectory and the plans of trial NNN.
 - ``summary.json``: success rate, mean and std of every metric (all trials and successful ones),
   the full configuration, gpnav version, environment, task, start, goal, method, localisation and
-  the oracle's path length when it can be computed.
+  the oracle's path length when it can be computed; for a loaded terrain, the options it was
+  loaded with and what it was read as (``terrain_source``: kind, surface, units, cell size and
+  the offset that maps trial coordinates back to the file's).
 - ``bags/trial_NNN/`` (with ``record``): the trial's scans as a ROS2 MCAP bag.
 
 Trial i runs with seed ``seed + i``. A trial counts as done when both its CSV row and its
@@ -74,6 +76,8 @@ def _header(scenario: Scenario, spec: TrialSpec, seed: int) -> dict[str, Any]:
         "env": scenario.env if scenario.env is not None else scenario.terrain.name,
         "terrain": None if path is None else str(Path(path).resolve()),
         "terrain_apron_m": scenario.apron_m,
+        "terrain_options": scenario.terrain_options,
+        "terrain_source": None if scenario.terrain is None else scenario.terrain.source,
         "task": scenario.label,
         "start": list(spec.start_xy),
         "goal": list(spec.goal_xy),
@@ -94,7 +98,8 @@ def _check_resumable(folder: RunFolder, header: dict[str, Any]) -> None:
         old = json.loads(previous.read_text())
     except (OSError, ValueError):
         return
-    for key in ("config", "env", "terrain", "terrain_apron_m", "start", "goal", "method", "seed"):
+    keys = ("config", "env", "terrain", "terrain_apron_m", "terrain_options", "start", "goal")
+    for key in (*keys, "method", "seed"):
         if key in old and old[key] != header[key]:
             raise ConfigError(
                 f"{folder.path}: holds trials of a different run ({key} differs); use another --out"

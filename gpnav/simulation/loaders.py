@@ -7,6 +7,8 @@ The reader is chosen by suffix or folder shape (``READERS`` below):
 - ``.npy``: the heights only; give ``cell_size_m``.
 - ``.png``: a greyscale (16-bit) image, top row = largest y; height = pixel value *
   ``height_scale`` (m per count); give ``cell_size_m``. Centred on the origin.
+- ``.las``, ``.laz``: a LiDAR point cloud, its DTM at ``resolution_m`` (``gpnav.simulation.las``).
+- ``.tif``, ``.tiff``: a GeoTIFF DEM, its own cell size and origin (``gpnav.simulation.geotiff``).
 - ``.dae`` (COLLADA, parsed here with xml.etree: ``<unit meter>``, ``<up_axis>``, node
   ``<matrix>``/``<translate>``/``<rotate>``/``<scale>``, ``instance_node``), ``.obj``, ``.stl``,
   ``.ply``, ``.off`` (Open3D), a Gazebo model folder (``model.sdf`` or the newest
@@ -16,7 +18,9 @@ The reader is chosen by suffix or folder shape (``READERS`` below):
 Meshes are rasterised at ``resolution_m`` over their x-y bounding box by casting one vertical ray
 down per cell (Open3D's RaycastingScene, all rays at once): the first hit is the top surface, so a
 base box under a terrain is ignored. Cells no ray hits take the nearest hit's height. DEMs keep
-their own cell size.
+their own cell size. Every loaded terrain's ``source`` says what it was read as: kind, surface,
+units, cell size and the offset subtracted from the file's coordinates (LAS and GeoTIFF files far
+from the origin are centred; ``gpnav.simulation.dtm``).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ import numpy as np
 
 from gpnav.errors import InputError
 from gpnav.grid import GridGeometry, rotation_rpy
+from gpnav.simulation.crs import Units
 from gpnav.simulation.terrain import Terrain
 
 MESH_SUFFIXES = (".dae", ".obj", ".stl", ".ply", ".off")
@@ -42,11 +47,12 @@ def load_terrain(
     height_scale: float | None = None,
     apron_m: float = 0.0,
 ) -> Terrain:
-    """Load the DEM or mesh at ``path`` as a heightfield terrain (module docstring for formats).
+    """The DEM, LiDAR cloud or mesh at ``path`` as a heightfield terrain (module docstring).
 
-    ``resolution_m`` is the raster cell size of meshes; ``cell_size_m`` that of .npy and .png
-    DEMs; ``height_scale`` the metres per count of a .png; ``apron_m`` extends the terrain on
-    every side with its border heights (``Terrain.with_apron``).
+    ``resolution_m`` is the raster cell size of meshes and LAS/LAZ clouds; ``cell_size_m`` that
+    of .npy and .png DEMs (and of a TIFF without a geotransform); ``height_scale`` the metres per
+    count of a .png; ``apron_m`` extends the terrain on every side with its border heights
+    (``Terrain.with_apron``).
     """
     if apron_m < 0:
         raise InputError(f"apron must not be negative, got {apron_m}", path)
@@ -60,16 +66,55 @@ def _load(
         raise InputError("no such file or folder", path)
     if resolution_m <= 0:
         raise InputError(f"resolution must be positive, got {resolution_m}", path)
-    if path.is_dir():
-        return rasterise(read_sdf_triangles(_find_sdf(path)), resolution_m, path.name)
     suffix = path.suffix.lower()
-    if suffix in DEM_READERS:
+    if path.is_dir():
+        terrain = rasterise(read_sdf_triangles(_find_sdf(path)), resolution_m, path.name)
+        kind = "Gazebo model"
+    elif suffix in (".las", ".laz"):
+        from gpnav.simulation.las import las_terrain
+
+        return las_terrain(path, resolution_m)
+    elif suffix in (".tif", ".tiff"):
+        from gpnav.simulation.geotiff import geotiff_terrain
+
+        return geotiff_terrain(path, cell_size_m)
+    elif suffix in DEM_READERS:
         heights, cell, origin = DEM_READERS[suffix](path, cell_size_m, height_scale)
-        return dem_terrain(heights, cell, origin, path)
-    if suffix in MESH_READERS:
-        return rasterise(MESH_READERS[suffix](path), resolution_m, path.stem)
-    known = ", ".join([*DEM_READERS, *MESH_READERS, "a Gazebo model folder"])
-    raise InputError(f"unknown terrain format {suffix or '(none)'!r} (known: {known})", path)
+        terrain = dem_terrain(heights, cell, origin, path)
+        kind = f"{suffix[1:]} DEM"
+    elif suffix in MESH_READERS:
+        terrain = rasterise(MESH_READERS[suffix](path), resolution_m, path.stem)
+        kind = f"{suffix[1:]} mesh"
+    else:
+        known = ", ".join([*DEM_READERS, ".las", ".laz", ".tif", *MESH_READERS, "a model folder"])
+        raise InputError(f"unknown terrain format {suffix or '(none)'!r} (known: {known})", path)
+    terrain.source = {
+        "kind": kind,
+        "units": Units(source="metres, as the format defines").describe(),
+        "cell_size_m": terrain.geometry.resolution_m,
+        "offset_m": [0.0, 0.0],
+    }
+    return terrain
+
+
+def is_terrain_path(path: str | Path) -> bool:
+    """Whether ``path`` is a terrain rather than a scan input: a terrain suffix, an .npz with a
+    ``heights`` array, a Gazebo model folder or an .sdf file."""
+    import zipfile
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if path.is_dir():
+        return any((path / n).is_file() for n in ("model.sdf", "model.config")) or any(
+            path.glob("model-*.sdf")
+        )
+    if suffix == ".npz":
+        try:
+            with zipfile.ZipFile(path) as archive:
+                return "heights.npy" in archive.namelist()
+        except (OSError, zipfile.BadZipFile):
+            return False
+    return suffix in (".las", ".laz", ".tif", ".tiff", *DEM_READERS, *MESH_READERS)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -113,7 +158,11 @@ def _read_npz(path: Path, cell_size_m: float | None, height_scale: float | None)
     cell = arrays.get("cell_size")
     cell = float(np.asarray(cell).ravel()[0]) if cell is not None else cell_size_m
     origin = arrays.get("origin")
-    return arrays["heights"], _need(cell, "a 'cell_size' array or cell_size_m", path), origin
+    return (
+        arrays["heights"],
+        _need(cell, "a 'cell_size' array or a cell size (--terrain-resolution)", path),
+        origin,
+    )
 
 
 def _read_npy(path: Path, cell_size_m: float | None, height_scale: float | None):
@@ -121,14 +170,14 @@ def _read_npy(path: Path, cell_size_m: float | None, height_scale: float | None)
         heights = np.load(path, allow_pickle=False)
     except Exception as exc:
         raise InputError(f"cannot read: {exc}", path) from exc
-    return heights, _need(cell_size_m, "cell_size_m", path), None
+    return heights, _need(cell_size_m, "its cell size (--terrain-resolution)", path), None
 
 
 def _read_png(path: Path, cell_size_m: float | None, height_scale: float | None):
     from PIL import Image, UnidentifiedImageError
 
-    cell = _need(cell_size_m, "cell_size_m", path)
-    scale = _need(height_scale, "height_scale (m per count)", path)
+    cell = _need(cell_size_m, "its cell size (--terrain-resolution)", path)
+    scale = _need(height_scale, "its height scale in m per count (--height-scale)", path)
     try:
         with Image.open(path) as image:
             pixels = np.array(image)

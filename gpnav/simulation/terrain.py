@@ -7,7 +7,8 @@ interpolation of the raster, which is also what the physics heightfield represen
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -18,12 +19,14 @@ HeightFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 @dataclass
 class Terrain:
-    """Heights (H x W, m; row = y, column = x) on ``geometry``; ``height_fn`` when analytic."""
+    """Heights (H x W, m; row = y, column = x) on ``geometry``; ``height_fn`` when analytic;
+    ``source``: what a loaded terrain was read from (kind, units, cell size, offset)."""
 
     heights: np.ndarray
     geometry: GridGeometry
     name: str = "terrain"
     height_fn: HeightFn | None = None
+    source: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def from_function(cls, fn: HeightFn, geometry: GridGeometry, name: str = "terrain") -> Terrain:
@@ -46,7 +49,8 @@ class Terrain:
         pad = int(np.ceil(apron_m / g.resolution_m))
         heights = np.pad(self.heights, pad, mode="edge")
         origin = (g.origin_xy[0] - pad * g.resolution_m, g.origin_xy[1] - pad * g.resolution_m)
-        return Terrain(heights, GridGeometry(heights.shape, origin, g.resolution_m), self.name)
+        geometry = GridGeometry(heights.shape, origin, g.resolution_m)
+        return Terrain(heights, geometry, self.name, source=self.source)
 
     def inside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         xmin, xmax, ymin, ymax = self.bounds_xy
@@ -86,3 +90,28 @@ class Terrain:
     def slope_rad(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """True slope angle atan(|grad z|) at (x, y)."""
         return np.arctan(np.linalg.norm(self.gradient(x, y), axis=-1))
+
+
+def describe_source(source: dict[str, Any]) -> str:
+    """One line on what a loaded terrain was read as: kind, surface, units, cell, offset."""
+    if not source:
+        return "generated"
+    parts = [str(source.get("kind", "?"))]
+    if source.get("surface"):
+        parts.append(str(source["surface"]))
+    units = source.get("units") or {}
+    if units:
+        unit = units.get("horizontal", "?")
+        if units.get("vertical") not in (None, unit):
+            unit += f", heights in {units['vertical']}"
+        crs = f", {units['crs']}" if units.get("crs") else ""
+        parts.append(f"units {unit} ({units.get('source', '?')}{crs})")
+    parts.append(f"{source.get('cell_size_m', 0):g} m cells")
+    offset = source.get("offset_m") or [0.0, 0.0]
+    if any(offset):
+        text = f"centred: file x, y = terrain x, y + ({offset[0]:.0f}, {offset[1]:.0f}) m"
+        per_unit = units.get("horizontal_m", 1.0)
+        if per_unit != 1.0:
+            text += f", divided by {per_unit:.10g} m a {units.get('horizontal')}"
+        parts.append(text)
+    return "; ".join(parts)

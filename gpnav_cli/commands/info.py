@@ -1,10 +1,22 @@
-"""`gpnav info INPUT`: what a scan input holds and what gpnav would use from it."""
+"""`gpnav info INPUT`: what a scan input holds and what gpnav would use from it; for a terrain
+(a DEM, LiDAR cloud or mesh), its extent, units, offset and slopes, and the oracle's path."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Annotated, Any
+
 import typer
 
-from gpnav_cli.common import cli_errors, console, input_argument, topic_option
+from gpnav_cli.common import (
+    HeightScaleOption,
+    TerrainResolutionOption,
+    cli_errors,
+    console,
+    input_argument,
+    parse_xy,
+    topic_option,
+)
 
 
 @cli_errors
@@ -14,9 +26,48 @@ def info(
     max_frames: int = typer.Option(
         50, "--max-frames", min=0, help="Frames read for point statistics (0: all)."
     ),
+    start: Annotated[
+        str | None, typer.Option("--start", help="Terrain: start X,Y in m, checked for safety.")
+    ] = None,
+    goal: Annotated[
+        str | None, typer.Option("--goal", help="Terrain: goal X,Y in m; the oracle's path.")
+    ] = None,
+    terrain_resolution: TerrainResolutionOption = None,
+    height_scale: HeightScaleOption = None,
+    preset: Annotated[
+        str | None,
+        typer.Option("--preset", help="Terrain: environment A's or B's robot limits."),
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option("--config", help="Terrain: YAML or TOML configuration.")
+    ] = None,
+    figure: Annotated[
+        Path | None,
+        typer.Option("--figure", help="Terrain: the PNG (default reports/terrain-<name>.png)."),
+    ] = None,
 ) -> None:
     """Topics with types and counts, the cloud topic and attitude source gpnav would use, the
-    frame count and point statistics."""
+    frame count and point statistics; for a terrain, its extent, cell size, units, offset, slope
+    statistics, whether --start and --goal stand on safe ground, the oracle's length between them,
+    and a PNG of it."""
+    from gpnav.errors import InputError
+    from gpnav.simulation.loaders import is_terrain_path
+
+    if is_terrain_path(input):
+        if topic is not None:
+            raise InputError("--topic applies to bags, not to a terrain", input)
+        if (start is None) != (goal is None):
+            raise InputError("give both --start X,Y and --goal X,Y, or neither")
+        xy = [parse_xy(v, f"--{k}") for k, v in (("start", start), ("goal", goal)) if v]
+        _terrain_info(Path(input), xy, terrain_resolution, height_scale, preset, config, figure)
+        return
+    for name, value in (("--start", start), ("--goal", goal), ("--preset", preset)):
+        if value is not None:
+            raise InputError(f"{name} applies to a terrain, not to a scan input", input)
+    _scan_info(input, topic, max_frames)
+
+
+def _scan_info(input: str, topic: str | None, max_frames: int) -> None:
     from rich.table import Table
 
     from gpnav.ingest.sources import inspect_input
@@ -48,3 +99,93 @@ def info(
         table.add_row(f"{key[0]} range (m)", f"{lo:.2f} .. {hi:.2f}")
     table.add_row("max range (m)", f"{stats['max_range_m']:.2f}")
     console.print(table)
+
+
+def _las_info(path: Path) -> None:
+    from rich.table import Table
+
+    from gpnav.simulation.las import las_summary
+
+    s = las_summary(path)
+    u = s["units"]
+    crs = f", {u['crs']}" if u["crs"] else ""
+    console.print(
+        f"LAS {s['version']}, point format {s['point_format']}, {s['points']:,} points; units "
+        f"{u['horizontal']} (heights {u['vertical']}; {u['source']}{crs})",
+        markup=False,
+    )
+    table = Table("class", "name", "points", title="classes")
+    for c in s["classes"]:
+        table.add_row(str(c["class"]), c["name"], f"{c['points']:,}")
+    console.print(table)
+    lo, hi, lo_m, hi_m = (*s["extent"].values(), *s["extent_m"].values())
+    for k, axis in enumerate("xyz"):
+        console.print(
+            f"{axis}: {lo[k]:.3f} .. {hi[k]:.3f} (file units), {lo_m[k]:.3f} .. {hi_m[k]:.3f} m",
+            markup=False,
+        )
+
+
+def _terrain_info(
+    path: Path,
+    xy: list[tuple[float, float]],
+    resolution: float | None,
+    height_scale: float | None,
+    preset: str | None,
+    config: Path | None,
+    figure: Path | None,
+) -> None:
+    from gpnav.evaluation.scenario import check_preset, preset_config
+    from gpnav.evaluation.terrain_look import look_at_terrain
+    from gpnav.figures.terrain_figure import write_terrain_figure
+    from gpnav.simulation.loaders import load_terrain
+    from gpnav.simulation.terrain import describe_source
+
+    cfg = preset_config(check_preset(preset) if preset else None, config)
+    console.print(f"[bold]{path}[/bold]: terrain")
+    if path.suffix.lower() in (".las", ".laz"):
+        _las_info(path)
+    terrain = load_terrain(path, resolution or 0.1, resolution, height_scale)
+    look = look_at_terrain(terrain, cfg.robot, *(xy or (None, None)))
+    _print_look(look.facts, describe_source(terrain.source))
+    out = figure or Path("reports") / f"terrain-{terrain.name}.png"
+    write_terrain_figure(out, terrain, look)
+    console.print(f"wrote {out}", markup=False)
+
+
+def _print_look(f: dict[str, Any], source: str) -> None:
+    import math
+
+    def deg(rad: float) -> str:
+        return f"{math.degrees(rad):.1f} deg"
+
+    (x0, x1), (y0, y1), (z0, z1) = f["extent_m"]["x"], f["extent_m"]["y"], f["extent_m"]["z"]
+    h, w = f["cells"]
+    lines = [
+        f"read as: {source}",
+        f"raster: {w} x {h} cells of {f['cell_size_m']:g} m ({f['size_m'][0]:.1f} x "
+        f"{f['size_m'][1]:.1f} m)",
+        f"extent: x {x0:.2f} .. {x1:.2f} m, y {y0:.2f} .. {y1:.2f} m, z {z0:.2f} .. {z1:.2f} m",
+    ]
+    s, robot = f["slope"], f["robot"]
+    lines.append(
+        f"slope: median {deg(s['median_rad'])}, 95th percentile {deg(s['p95_rad'])}, max "
+        f"{deg(s['max_rad'])}; {s['over_crit_share']:.1%} of cells steeper than the robot's "
+        f"{deg(robot['slope_crit_rad'])}"
+    )
+    lines.append(
+        f"safe ground (the oracle's test: slope and a {robot['step_crit_m']:g} m step over the "
+        f"footprint): {f['safe_share']:.1%} of the terrain"
+    )
+    if "start" in f:
+        for key in ("start", "goal"):
+            x, y = f[key]["xy"]
+            lines.append(f"{key} ({x:g}, {y:g}): {f[key]['ground']}")
+        length = f["oracle_length_m"]
+        lines.append(
+            f"oracle: {length:.1f} m (straight line {f['straight_m']:.1f} m)"
+            if length is not None
+            else "oracle: no safe path between start and goal"
+        )
+    for line in lines:
+        console.print(line, markup=False)

@@ -11,6 +11,8 @@ import typer
 from gpnav_cli.common import (
     AddressOption,
     BackendOption,
+    HeightScaleOption,
+    TerrainResolutionOption,
     WorkersOption,
     cli_errors,
     console,
@@ -59,8 +61,14 @@ def trial(
     ] = None,
     terrain: Annotated[
         Path | None,
-        typer.Option("--terrain", help="A DEM (.npz/.npy/.png) or mesh (.dae/.obj/.stl/folder)."),
+        typer.Option(
+            "--terrain",
+            help="A DEM (.npz/.npy/.png/.tif), a LiDAR cloud (.las/.laz) or a mesh "
+            "(.dae/.obj/.stl/.ply/folder).",
+        ),
     ] = None,
+    terrain_resolution: TerrainResolutionOption = None,
+    height_scale: HeightScaleOption = None,
     apron: Annotated[
         float,
         typer.Option(
@@ -90,6 +98,7 @@ def trial(
     from gpnav.errors import InputError
     from gpnav.evaluation.methods import check_method
     from gpnav.evaluation.scenario import resolve_scenario, run_folder
+    from gpnav.simulation.terrain import describe_source
 
     methods = [m.strip() for m in method.split(",") if m.strip()]
     if not methods:
@@ -106,7 +115,11 @@ def trial(
         overrides={"trial": {"localization": localization}} if localization is not None else None,
         apron_m=apron,
         preset=preset,
+        terrain_resolution_m=terrain_resolution,
+        height_scale=height_scale,
     )
+    if scenario.terrain is not None:
+        console.print(f"terrain: {describe_source(scenario.terrain.source)}", markup=False)
     from gpnav.evaluation.backends import make_backend
 
     with make_backend(backend, workers, address) as pool:

@@ -159,9 +159,14 @@ def test_a_pcd_declaring_a_trillion_points_is_refused(tmp_path, scans):
     _refused(path, "declares 1000000000000 points (at most 50,000,000)")
 
 
-@pytest.mark.parametrize("encoding", ["binary", "binary_compressed", "ascii"])
-@pytest.mark.parametrize("delta", [-100, 100])
+@pytest.mark.parametrize(
+    "encoding,delta",
+    [("binary", 100), ("binary_compressed", -100), ("binary_compressed", 100)]
+    + [("ascii", -100), ("ascii", 100)],
+)
 def test_a_pcd_whose_points_disagree_with_its_data_is_refused(tmp_path, scans, encoding, delta):
+    """A binary file with fewer declared points than its data holds is read as PCL reads it
+    (tests/ingest/test_pcd_as_written.py)."""
     n = len(scans[0].points)
     path = _pcd(tmp_path, scans, encoding, b"POINTS", f"POINTS {n + delta}".encode())
     path.write_bytes(

@@ -57,7 +57,9 @@ def test_npy_needs_its_cell_size(tmp_path: Path) -> None:
     np.save(tmp_path / "dem.npy", heights)
     t = load_terrain(tmp_path / "dem.npy", cell_size_m=2.0)
     assert np.array_equal(t.heights, heights) and t.geometry.resolution_m == 2.0
-    with pytest.raises(InputError, match=r"dem\.npy: a \.npy terrain needs cell_size_m"):
+    with pytest.raises(
+        InputError, match=r"dem\.npy: a \.npy terrain needs its cell size \(--terrain-resolution\)"
+    ):
         load_terrain(tmp_path / "dem.npy")
 
 
@@ -67,7 +69,7 @@ def test_png16_round_trip(tmp_path: Path) -> None:
     t = load_terrain(tmp_path / "dem.png", cell_size_m=0.2, height_scale=1e-4)
     assert t.heights == pytest.approx(np.flipud(counts) * 1e-4, abs=1e-12)
     assert t.heights[-1, 0] == pytest.approx(counts[0, 0] * 1e-4)
-    with pytest.raises(InputError, match="height_scale"):
+    with pytest.raises(InputError, match="height scale"):
         load_terrain(tmp_path / "dem.png", cell_size_m=0.2)
 
 
