@@ -48,8 +48,10 @@ def test_info_on_the_sample_data(name):
 
 def test_missing_file_and_unknown_format(tmp_path):
     _one_line_error(_run(tmp_path / "nope.bag"), "nope.bag", "no such file")
-    (tmp_path / "scan.las").write_bytes(b"LASF")
-    _one_line_error(_run(tmp_path / "scan.las"), "scan.las", "unknown format")
+    (tmp_path / "scan.xyz").write_bytes(b"LASF")
+    _one_line_error(_run(tmp_path / "scan.xyz"), "scan.xyz", "unknown format")
+    (tmp_path / "scan.las").write_bytes(b"LASF")  # a terrain: laspy's reason, in one line
+    _one_line_error(_run(tmp_path / "scan.las"), "scan.las", "cannot read LAS/LAZ")
     (tmp_path / "empty").mkdir()
     _one_line_error(_run(tmp_path / "empty"), "empty", "neither a ROS2 bag")
 
