@@ -21,7 +21,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # Earliest first; a module may import from its own layer and the layers before it.
 LAYERS = (
-    ("gpnav", "gpnav.errors", "gpnav.grid", "gpnav.atomic", "gpnav.npzfile", "gpnav.config"),
+    (
+        "gpnav",
+        "gpnav.errors",
+        "gpnav.grid",
+        "gpnav.atomic",
+        "gpnav.npzfile",
+        "gpnav.config",
+        "gpnav.protocols",
+    ),
     ("gpnav.ingest",),
     ("gpnav.traversability",),
     ("gpnav.mapping",),

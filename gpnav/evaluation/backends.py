@@ -113,6 +113,7 @@ class Backend:
     """Runs jobs and calls ``finish`` with each output as it arrives (in the caller)."""
 
     name = "serial"
+    workers = 1
 
     def run(self, jobs: list[Job], finish: Callable[[TrialOutput], None]) -> None:
         for job in jobs:

@@ -38,7 +38,24 @@ class MethodStep:
 
 
 class Method(Protocol):
-    """A mapper + planner: one call per scan that needs a plan.
+    """A mapper + planner: one call per scan that needs a plan (docs/methods.md).
+
+    A trial builds one method object per trial with ``factory(cfg, context)`` (the trial's full
+    ``GpnavConfig`` and its ``MethodContext``), then calls ``step`` each time it needs a plan
+    (at the start, near the end of the path, after a failed plan), with:
+
+    - ``scan``: the LiDAR points (N, 3) in the sensor frame, with the localisation's estimate
+      of the sensor's position and attitude (``scan.pose``: x, y, z, roll, pitch, yaw, fixed
+      frame);
+    - ``goal_xy_map``: the goal in the map frame of that pose (levelled, centred on the sensor,
+      x along its heading);
+    - ``seed``: the seed of this plan (every random choice should flow from it).
+
+    It returns a ``MethodStep``: ``plan`` (a ``PlanResult``, waypoints (K, 3) in the same map
+    frame from the robot to the goal or a sub-goal; ``baselines.path_plan`` makes one from a
+    polyline; status "no traversable path" counts as a failed plan) and ``local_map`` (None is
+    fine), with the seconds spent mapping and planning. A trial drives the waypoints with its
+    controller and measures the rest.
 
     A method may also have ``look(scan, goal_xy_map, seed, path_xy_map) -> MethodStep``: map the
     scan, keep ``path_xy_map`` (the rest of the path it follows) when it stays clear on the new

@@ -23,9 +23,14 @@ def is_sweep_folder(path: Path) -> bool:
 
 
 def split_sweeps(paths: list[Path]) -> tuple[list[Path], list[Path]]:
-    """(sweep folders, the other run folders) of ``paths``."""
+    """(sweep folders, the other run folders) of ``paths``; a sweep's combinations without grid
+    values (``table_folders``) join the others, as rows of Table I."""
+    from gpnav.runs.sweep import table_folders
+
     sweeps = [p for p in paths if is_sweep_folder(p)]
-    return sweeps, [p for p in paths if not is_sweep_folder(p)]
+    others = [p for p in paths if not is_sweep_folder(p)]
+    inside = [f for s in sweeps for f in table_folders(s)]
+    return sweeps, others + [f for f in inside if f not in others]
 
 
 def _line_label(row: dict[str, Any]) -> str:
@@ -46,8 +51,11 @@ def sweep_section(b: ReportBuilder, sweeps: list[Path]) -> None:
     for folder in sweeps:
         sec = b.section(f"Sweep {folder.name}")
         keys, rows = read_sweep_csv(RunFolder(folder).sweep_csv)
-        if not rows or not keys:
-            sec.notes.append(f"{folder}: no combination or no swept parameter in sweep.csv")
+        if rows and not keys:
+            sec.notes.append(f"{folder}: no swept parameter; its combinations are Table I's rows")
+            continue
+        if not rows:
+            sec.notes.append(f"{folder}: no combination in sweep.csv")
             continue
         labels = list(dict.fromkeys(_line_label(r) for r in rows))
         colours = F.label_colours(labels)

@@ -1,10 +1,11 @@
 """A sweep's run (`gpnav sweep`): every combination of a checked sweep
 (``gpnav.evaluation.sweep``) as an ordinary trial folder, and the sweep's table.
 
-The combination (task, method, values) runs into ``DIR/<task>-<method>[-<localisation>]/<key>=
-<value>_...``; ``DIR/sweep.csv`` has a row a combination (``SWEEP_COLUMNS`` after one column per
-grid key), rewritten as each finishes. A rerun skips complete combinations and finishes the
-others' missing trials.
+The combination (task, method, localisation, values) runs into ``DIR/<task>-<method>[-<loc>]/
+<key>=<value>_...`` (``defaults`` without values); ``DIR/sweep.csv`` has a row a combination
+(``SWEEP_COLUMNS`` after one column per grid key), rewritten as each finishes. A rerun skips
+complete combinations and finishes the others' missing trials. ``estimate`` is the wall time a
+run will take, printed before it starts.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gpnav.errors import GpnavError
 from gpnav.evaluation.backends import Backend
-from gpnav.evaluation.sweep import SWEEP_COLUMNS, Combination, Sweep
+from gpnav.evaluation.sweep import DEFAULTS, SWEEP_COLUMNS, Combination, Sweep
 from gpnav.runs.folder import RunFolder
 from gpnav.runs.tables import read_trials_csv, write_csv
 from gpnav.runs.trials import run_trials
@@ -25,13 +27,14 @@ from gpnav.runs.trials import run_trials
 
 def combination_folder(root: Path, combo: Combination) -> RunFolder:
     """``root/<task>-<method>[-<localisation>]/<key>=<value>_...``."""
-    suffix = "" if combo.localization == "gt" else f"-{combo.localization}"
-    name = "_".join(f"{k}={_fmt(v)}" for k, v in combo.values.items()) or "defaults"
-    return RunFolder(root / f"{combo.task}-{combo.method}{suffix}" / name)
+    group, name = combo.folder_parts()
+    return RunFolder(root / group / name)
 
 
-def _fmt(value: Any) -> str:
-    return str(value).replace("/", "-").replace(" ", "")
+def table_folders(root: Path) -> list[Path]:
+    """The trial folders of a sweep's combinations without grid values (``*/defaults``): the
+    rows of Table I, which a grid's combinations (one row each per value) are not."""
+    return sorted(p.parent for p in Path(root).glob(f"*/{DEFAULTS}/trials.csv"))
 
 
 def sweep_row(combo: Combination, summary: dict[str, Any], wall_s: float) -> dict[str, Any]:
@@ -100,13 +103,13 @@ def run_sweep(
     out = RunFolder(out_dir)
     combos = sweep.combinations()
     scenarios = [sweep.scenario(c) for c in combos]
-    total = len(combos) * sweep.n
+    total = sum(c.n for c in combos)
     rows: list[dict[str, Any]] = []
     done = ran = kept = 0
     csv_path = out.sweep_csv
     for combo, scenario in zip(combos, scenarios, strict=True):
         folder = combination_folder(out.path, combo)
-        summary = _finished(folder, sweep.n)
+        summary = _finished(folder, combo.n)
         if summary is not None:
             kept += 1
         else:
@@ -118,22 +121,75 @@ def run_sweep(
 
             run = run_trials(
                 scenario,
-                sweep.n,
+                combo.n,
                 folder.path,
-                sweep.seed,
+                combo.seed,
                 combo.method,
                 backend=backend,
                 progress=step,
             )
             summary, ran = run.summary, ran + len(run.ran)
-        done += sweep.n
+        done += combo.n
         if progress is not None:
             progress(done, total)
         rows.append(sweep_row(combo, summary, _wall_s(folder)))
-        write_sweep_csv(csv_path, rows, list(sweep.grid))
+        write_sweep_csv(csv_path, rows, sweep.grid_keys)
     return SweepResult(out.path, csv_path, rows, ran, kept)
 
 
 def write_sweep_csv(path: Path, rows: list[dict[str, Any]], grid_keys: list[str]) -> None:
     """sweep.csv: the grid's keys, then ``SWEEP_COLUMNS``."""
     write_csv(path, [*grid_keys, *SWEEP_COLUMNS], rows)
+
+
+# One trial's wall time on one worker, per metre of straight line from start to goal, by method;
+# an installed method counts as gp-rrt. Measured on T1, T2 and T4 (docs/evaluation.md).
+SECONDS_PER_M = {"gp-rrt": 0.41, "grid-rrt": 0.18, "putn-like": 0.18, "oracle": 0.12}
+COMBINATION_S = 0.5  # what a combination costs beyond its trials (its oracle length, summary)
+PARALLEL_SLOWDOWN = 1.8  # a trial's wall time beside others on a pool, over its time alone
+
+
+@dataclass
+class Estimate:
+    """A run's wall time before it starts: ``trials`` to run, ``from_rows`` of them estimated
+    from trials already in their folder (a resumed run), the rest from ``SECONDS_PER_M``."""
+
+    trials: int
+    from_rows: int
+    wall_s: float
+
+
+def estimate(sweep: Sweep, out_dir: str | Path, workers: int) -> Estimate:
+    """The wall time of ``run_sweep(sweep, out_dir)`` on ``workers`` workers. A combination's
+    trials take the mean wall time of those already in its folder, else ``SECONDS_PER_M`` of
+    its method times its straight-line distance (``PARALLEL_SLOWDOWN`` times that on a pool).
+    A combination runs its trials on at most ``workers`` workers at once, and the combinations
+    run one after another."""
+    trials = from_rows = 0
+    wall = 0.0
+    for combo in sweep.combinations():
+        folder = combination_folder(Path(out_dir), combo)
+        if _finished(folder, combo.n) is not None:
+            continue
+        rows = [r for r in _kept_rows(folder) if int(r["trial"]) < combo.n]
+        todo = combo.n - len(rows)
+        times = [float(r["wall_time_s"]) for r in rows if isinstance(r.get("wall_time_s"), float)]
+        if times:
+            per_trial = sum(times) / len(times)
+            from_rows += todo
+        else:
+            rate = SECONDS_PER_M.get(combo.method, SECONDS_PER_M["gp-rrt"])
+            per_trial = rate * sweep.blocks[combo.block].distance_m(combo.task)
+            per_trial *= PARALLEL_SLOWDOWN if min(workers, todo) > 1 else 1.0
+        trials += todo
+        wall += COMBINATION_S + per_trial * math.ceil(todo / max(1, min(workers, todo)))
+    return Estimate(trials, from_rows, wall)
+
+
+def _kept_rows(folder: RunFolder) -> list[dict[str, Any]]:
+    """The rows of a combination's trials.csv whose trajectory is written (what a rerun keeps)."""
+    try:
+        rows = read_trials_csv(folder.trials_csv)
+    except GpnavError:
+        return []
+    return [r for r in rows if folder.trajectory_path(int(r["trial"])).is_file()]

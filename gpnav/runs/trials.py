@@ -68,9 +68,13 @@ def _oracle_length(spec: TrialSpec) -> float | None:
 
 def _header(scenario: Scenario, spec: TrialSpec, seed: int) -> dict[str, Any]:
     """What summary.json says of the run before its results; what a resumed run must match."""
+    from gpnav.evaluation.methods import method_source
+
     path = scenario.terrain_path
+    source = method_source(spec.method)  # an installed method: its package and version
     return {
         "gpnav_version": __version__,
+        **({} if source == "built-in" else {"method_source": source}),
         "env": scenario.env if scenario.env is not None else scenario.terrain.name,
         "terrain": None if path is None else str(Path(path).resolve()),
         "terrain_apron_m": scenario.apron_m,

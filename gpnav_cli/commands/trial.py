@@ -24,6 +24,22 @@ if TYPE_CHECKING:
     from gpnav.evaluation.scenario import Scenario
 
 
+def _list_methods(value: bool) -> None:
+    """Print every method --method takes, with where it comes from, and exit."""
+    if not value:
+        return
+    from rich.table import Table
+
+    from gpnav.evaluation.methods import ENTRY_POINT_GROUP, method_infos
+
+    table = Table("method", "from", "what it is", box=None)
+    for info in method_infos():
+        table.add_row(info.name, info.source, info.note or info.summary)
+    console.print(table)
+    console.print(f"Packages add methods through the entry-point group {ENTRY_POINT_GROUP!r}.")
+    raise typer.Exit()
+
+
 @cli_errors
 def trial(
     env: Annotated[
@@ -37,10 +53,20 @@ def trial(
         str,
         typer.Option(
             "--method",
-            help="Navigation method(s), comma-separated: gp-rrt, grid-rrt, putn-like, oracle; "
-            "each runs the same seeds into its own folder (suffix -<method>[-noisy]).",
+            help="Navigation method(s), comma-separated: gp-rrt, grid-rrt, putn-like, oracle or "
+            "an installed one (--list-methods); each runs the same seeds into its own folder "
+            "(suffix -<method>[-noisy]).",
         ),
     ] = "gp-rrt",
+    list_methods: Annotated[
+        bool,
+        typer.Option(
+            "--list-methods",
+            is_eager=True,
+            callback=_list_methods,
+            help="List the methods (built-in and installed) and exit.",
+        ),
+    ] = False,
     workers: WorkersOption = None,
     backend: BackendOption = "local",
     address: AddressOption = None,

@@ -92,6 +92,17 @@ def test_a_two_by_one_sweep_writes_two_rows_and_resumes(sweep_file, tmp_path):
         ("tasks: [T9]\nn: 2\n", "unknown task"),
         ("tasks: [T3]\nn: two\n", "'n' must be a whole number"),
         ("tasks: [T3]\nn: 2\ngrid:\n  planner.tau_crit: 0.5\n", "non-empty list"),
+        ("tasks: [T3]\nn: 2\nmethods: [teleport]\n", "unknown method 'teleport'"),
+        ("tasks: [T3]\nn: 2\nlocalization: [gt, gps]\n", "must be gt or noisy"),
+        ("terrain: absent.npz\nstart: [0, 0]\ngoal: [1, 1]\nn: 1\n", "no such file"),
+        ("n: 2\nblocks:\n  - tasks: [T3]\n    colour: red\n", "blocks[0]: unknown key 'colour'"),
+        ("n: 2\nblocks:\n  - tasks: [T3]\n  - tasks: [T3, T4]\n", "blocks[0] and blocks[1]"),
+        ("tasks: [T3]\nblocks:\n  - tasks: [T3]\n", "unknown key 'tasks'"),
+        ("blocks: []\n", "'blocks' must be a non-empty list"),
+        (
+            "n: 1\nblocks:\n  - terrain: absent.npz\n    start: [0, 0]\n    goal: [1, 1]\n",
+            "every block was skipped",
+        ),
     ],
 )
 def test_a_bad_sweep_file_exits_2_with_one_line_before_running(tmp_path, text, message):
@@ -103,3 +114,100 @@ def test_a_bad_sweep_file_exits_2_with_one_line_before_running(tmp_path, text, m
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and str(path) in lines[0] and message in lines[0], result.output
     assert not out.exists()
+
+
+BLOCKS = """\
+methods: [oracle]
+n: 1
+blocks:
+  - terrain: gentle.npz
+    name: near
+    start: [-2, -1]
+    goal: [1, 0.5]
+    localization: [gt, noisy]
+  - terrain: gentle.npz
+    name: far
+    start: [-3, -2]
+    goal: [2, 1]
+    n: 2
+    seed: 5
+    grid:
+      trial.timeout_s: [1.0]
+  - terrain: absent.npz
+    name: elsewhere
+    start: [0, 0]
+    goal: [1, 1]
+"""
+
+
+def test_blocks_run_their_own_counts_seeds_and_localisations_and_skip_an_absent_terrain(
+    sweep_file, tmp_path
+):
+    torch.set_num_threads(1)
+    path = tmp_path / "blocks.yaml"
+    path.write_text(BLOCKS)
+    out = tmp_path / "blocks"
+    args = ["sweep", str(path), "--out", str(out), "--workers", "1"]
+    first = CliRunner().invoke(app, args)
+    assert first.exit_code == 0, first.output
+    lines = first.output.splitlines()
+    skipped = [line for line in lines if line.startswith("skipped:")]
+    assert len(skipped) == 1 and "blocks[2]: elsewhere: terrain: no such file" in skipped[0]
+    assert "4 trials to run in 3 combinations" in first.output
+    assert "estimated wall time" in first.output
+    rows = _rows(out / "sweep.csv")
+    assert [(r["task"], r["localization"], r["trials"]) for r in rows] == [
+        ("near", "gt", "1"),
+        ("near", "noisy", "1"),
+        ("far", "gt", "2"),
+    ]
+    assert [r["trial.timeout_s"] for r in rows] == ["", "", "1.0"]
+    far = RunFolder(out / "far-oracle" / "trial.timeout_s=1.0")
+    assert [r["seed"] for r in _rows(far.trials_csv)] == ["5", "6"]
+    assert RunFolder(out / "near-oracle-noisy" / "defaults").trials_csv.is_file()
+    # A lost trial: the estimate of the rerun takes the other trial's wall time.
+    wall = float(_rows(far.trials_csv)[0]["wall_time_s"])
+    far.trajectory_path(1).unlink()
+    from gpnav.evaluation.sweep import load_sweep
+    from gpnav.runs.sweep import COMBINATION_S, estimate
+
+    guess = estimate(load_sweep(path), out, workers=1)
+    assert (guess.trials, guess.from_rows) == (1, 1)
+    assert guess.wall_s == pytest.approx(COMBINATION_S + wall)
+    again = CliRunner().invoke(app, args)
+    assert again.exit_code == 0 and "2 already complete), 1 trials run" in again.output
+    # The report: the combinations without grid values are Table I's rows, named by block.
+    report = CliRunner().invoke(app, ["report", str(out), "--out", str(tmp_path / "report")])
+    assert report.exit_code == 0, report.output
+    table = _rows(tmp_path / "report" / "tables" / "table_1.csv")
+    assert sorted((r["task"], r["localization"]) for r in table) == [
+        ("near", "gt"),
+        ("near", "noisy"),
+    ]
+
+
+def test_the_shipped_table_1_protocol_is_the_papers_counts():
+    from gpnav.evaluation.sweep import load_sweep
+    from gpnav.protocols import protocol_names, protocol_path
+
+    assert "table1" in protocol_names()
+    sweep = load_sweep(protocol_path("table1"))
+    methods = ["gp-rrt", "grid-rrt", "putn-like", "oracle"]
+    counts: dict[tuple[str, str], set[int]] = {}
+    for c in sweep.combinations():
+        assert c.seed == 0 and not c.values
+        counts.setdefault((c.task, c.localization), set()).add(c.n)
+    assert {k: v for k, v in counts.items() if k[0] != "envA-mesh"} == {
+        ("T1", "gt"): {10},
+        ("T1", "noisy"): {10},
+        ("T2", "noisy"): {10},
+        ("T2", "gt"): {10},
+        ("T3", "gt"): {30},
+        ("T4", "gt"): {30},
+    }
+    assert all(b.methods == methods for b in sweep.blocks)
+    mesh = [b for b in sweep.blocks if b.terrain is not None]
+    if mesh:  # ../shared/data/env_a beside the checkout
+        assert (mesh[0].start_xy, mesh[0].goal_xy, mesh[0].preset) == ((-8, 8), (0, -4), "A")
+    else:
+        assert len(sweep.skipped) == 1 and "envA-mesh" in sweep.skipped[0]
