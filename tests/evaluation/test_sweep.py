@@ -211,3 +211,10 @@ def test_the_shipped_table_1_protocol_is_the_papers_counts():
         assert (mesh[0].start_xy, mesh[0].goal_xy, mesh[0].preset) == ((-8, 8), (0, -4), "A")
     else:
         assert len(sweep.skipped) == 1 and "envA-mesh" in sweep.skipped[0]
+
+
+def test_a_name_that_is_neither_a_file_nor_a_shipped_protocol_exits_2_naming_them(tmp_path):
+    result = CliRunner().invoke(app, ["sweep", str(tmp_path / "tabel1")])
+    assert result.exit_code == 2
+    (line,) = result.output.strip().splitlines()
+    assert "no such sweep file, nor a shipped protocol (table1)" in line
