@@ -30,12 +30,14 @@ class FigureItem:
 
 @dataclass
 class Section:
-    """A report section: its figures, tables and notes (what was skipped and why)."""
+    """A report section: its figures, tables, findings (sentences said of the tables) and notes
+    (what was skipped and why)."""
 
     title: str
     figures: list[FigureItem] = field(default_factory=list)
     tables: list[Table] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    findings: list[str] = field(default_factory=list)
 
 
 class ReportBuilder:

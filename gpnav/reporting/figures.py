@@ -1,10 +1,11 @@
 """Figure functions of the report, each drawing into a matplotlib ``ax`` it is given.
 
 Fig. 2 style: ``draw_environment_paths`` (contour map of an environment with trial paths).
-Fig. 4 style: ``draw_velocity``. Fig. 5 style: ``draw_attitude`` (roll or pitch with the robot's
-limit). Stage times: ``draw_stage_times``. Fig. 3's panel (a): ``draw_terrain_window`` (the ground
-truth under the local map). Figures are ``matplotlib.figure.Figure`` objects, never pyplot, so the
-Agg canvas renders them without a display and no global state is touched.
+Fig. 4 style: ``draw_velocity`` (a few trials), ``draw_velocity_band`` (many: the median and
+interquartile band over light traces). Fig. 5 style: ``draw_attitude`` (roll or pitch with the
+robot's limit). Stage times: ``draw_stage_times``. Fig. 3's panel (a): ``draw_terrain_window``
+(the ground truth under the local map). Figures are ``matplotlib.figure.Figure`` objects, never
+pyplot, so the Agg canvas renders them without a display and no global state is touched.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from gpnav.grid import GridGeometry, map_to_world_xy
 from gpnav.simulation.terrain import Terrain
 
 FAILED_COLOUR = "#d62728"
+TRACE_COLOUR = "#8c8c8c"
 START_COLOUR = "#2ca02c"
 GOAL_COLOUR = "#ff7f0e"
 METHOD_COLOURS = ("#1f4e9c", "#7b3294", "#008080", "#8c564b", "#e377c2", "#17becf")
@@ -136,14 +138,17 @@ def draw_environment_paths(
     ax.legend(loc="best", fontsize=7, framealpha=0.85)
 
 
-def _plot_over_time(ax: Any, series: list[TrialSeries], key: str, lw: float, alpha: float) -> bool:
-    """``key`` over time of every trial, coloured by label; failed trials dashed red. Returns
-    whether anything was labelled."""
+def _plot_over_time(
+    ax: Any, series: list[TrialSeries], key: str, lw: float, alpha: float, grey: bool = False
+) -> bool:
+    """``key`` over time of every trial, coloured by label (``grey``: all grey, as "each trial");
+    failed trials dashed red. Returns whether anything was labelled."""
     colours = label_colours([s.label for s in series])
     seen: set[str] = set()
     for s in series:
-        colour = colours[s.label] if s.success else FAILED_COLOUR
-        name = s.label if s.success else "failed"
+        colour = TRACE_COLOUR if grey else colours[s.label]
+        colour = colour if s.success else FAILED_COLOUR
+        name = ("each trial" if grey else s.label) if s.success else "failed"
         ax.plot(
             s.get("t"),
             s.get(key),
@@ -157,14 +162,58 @@ def _plot_over_time(ax: Any, series: list[TrialSeries], key: str, lw: float, alp
     return bool(seen)
 
 
+def median_band(
+    series: list[TrialSeries], key: str, bin_s: float = 1.0, min_trials: int = 2
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per ``bin_s`` of time: the bin centre (s) and the median, 25th and 75th percentile of
+    every sample of ``key`` the trials took in it (a sawtooth's swing is spread, not trend); only
+    bins where ``min_trials`` or more trials ran."""
+    t = np.concatenate([s.get("t") for s in series])
+    values = np.concatenate([s.get(key) for s in series])
+    trial = np.concatenate([np.full(s.get("t").size, i) for i, s in enumerate(series)])
+    bins = np.floor(t / bin_s).astype(int)
+    order = np.argsort(bins, kind="stable")
+    keys, starts = np.unique(bins[order], return_index=True)
+    rows = []
+    for k, v, who in zip(
+        keys, np.split(values[order], starts[1:]), np.split(trial[order], starts[1:]), strict=True
+    ):
+        if np.unique(who).size >= min_trials:
+            rows.append([(k + 0.5) * bin_s, *np.percentile(v, [50, 25, 75])])
+    out = np.asarray(rows, dtype=float).reshape(-1, 4)
+    return out[:, 0], out[:, 1], out[:, 2], out[:, 3]
+
+
 def draw_velocity(ax: Any, series: list[TrialSeries], title: str = "") -> None:
     """Linear velocity over time of every trial (Fig. 4 style); failed trials dashed red."""
     labelled = _plot_over_time(ax, series, "v", lw=0.9, alpha=0.75)
+    _velocity_axes(ax, title, labelled)
+
+
+def draw_velocity_band(ax: Any, series: list[TrialSeries], title: str = "") -> None:
+    """Many trials' velocity (Fig. 4 style): each method's median over its successful trials
+    (all its trials when none succeeded) with the interquartile band (``median_band``), over
+    thin, light grey traces of every trial (failed ones dashed red)."""
+    _plot_over_time(ax, series, "v", lw=0.4, alpha=0.2, grey=True)
+    colours = label_colours([s.label for s in series])
+    for label, colour in colours.items():
+        mine = [s for s in series if s.label == label]
+        pool = [s for s in mine if s.success] or mine
+        t, median, q25, q75 = median_band(pool, "v")
+        if t.size == 0:
+            continue
+        ax.fill_between(t, q25, q75, step="mid", color=colour, alpha=0.3, lw=0)
+        name = f"{label}: median, IQR band (n={len(pool)})"
+        ax.step(t, median, where="mid", color=colour, lw=1.8, label=name)
+    _velocity_axes(ax, title, True)
+
+
+def _velocity_axes(ax: Any, title: str, legend: bool) -> None:
     ax.set_xlabel("time (s)")
     ax.set_ylabel("v (m/s)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    if labelled:
+    if legend:
         ax.legend(loc="best", fontsize=7)
 
 

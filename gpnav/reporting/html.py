@@ -30,6 +30,7 @@ th { background: #eee; } td:nth-child(-n+4) { text-align: left; }
 figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption, .caption { font-size: 0.88em; color: #555; }
 .notes { background: #fff8e1; border-left: 4px solid #f0b400; padding: 0.4em 1em; }
+.findings { background: #eef5ff; border-left: 4px solid #1f4e9c; padding: 0.4em 1em; }
 code { background: #f3f3f3; padding: 0 0.2em; }
 """
 
@@ -85,6 +86,11 @@ def render_html(sections: list[Section], runs: RunSet, paths: list[Path]) -> str
     for s in sections:
         parts.append(f"<h2>{html.escape(s.title)}</h2>")
         parts += [_html_table(t) for t in s.tables]
+        if s.findings:
+            items = "".join(f"<li>{html.escape(n)}</li>" for n in s.findings)
+            parts.append(
+                f"<div class='findings'><b>What the trials support</b><ul>{items}</ul></div>"
+            )
         for f in s.figures:
             data = base64.b64encode(f.png).decode("ascii")
             parts.append(
@@ -115,6 +121,8 @@ def render_markdown(sections: list[Section], runs: RunSet, paths: list[Path]) ->
         lines += ["", f"## {s.title}", ""]
         for t in s.tables:
             lines += [f"### {t.title}", "", to_markdown(t), t.caption, ""]
+        if s.findings:
+            lines += ["What the trials support:", ""] + [f"- {n}" for n in s.findings] + [""]
         for f in s.figures:
             image = f"![{f.title}](figures/{f.name}.{f.suffix})"
             lines += [image, "", f"*{f.title}.* {f.caption}", ""]

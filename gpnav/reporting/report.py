@@ -23,6 +23,7 @@ from gpnav.config import RobotProfile
 from gpnav.errors import InputError
 from gpnav.reporting import figures as F
 from gpnav.reporting.builder import ReportBuilder, Section
+from gpnav.reporting.differences import differences, findings
 from gpnav.reporting.runs import (
     RunSet,
     TrialRun,
@@ -163,6 +164,12 @@ def _trial_sections(b: ReportBuilder, runs: list[TrialRun], terrain_override: Te
             tables.notes.append("method comparison: every task has a single method")
         else:
             b.add_table(tables, comparison)
+        tested = differences(runs)
+        if tested is None:
+            tables.notes.append("differences: no task has several methods at one localisation")
+        else:
+            b.add_table(tables, tested)
+            tables.findings += findings(tested)
 
     fig2 = b.section("Fig. 2 style: environments with every trial's path")
     envs: dict[str, list[TrialRun]] = defaultdict(list)
@@ -208,7 +215,7 @@ def _trial_sections(b: ReportBuilder, runs: list[TrialRun], terrain_override: Te
         if vel:
             fig = b.new_figure(10.0, 3.6)
             ax_all, ax_safe = fig.subplots(1, 2, sharey=True)
-            F.draw_velocity(ax_all, vel, f"{env}/{task}: every trial ({len(vel)})")
+            F.draw_velocity_band(ax_all, vel, f"{env}/{task}: every trial ({len(vel)})")
             best = safest_trial(vel)
             which = "safest trial" if best.success else "least tilted trial (none succeeded)"
             F.draw_velocity(ax_safe, [best], f"{env}/{task}: {which} #{best.trial}, {best.label}")
@@ -217,8 +224,11 @@ def _trial_sections(b: ReportBuilder, runs: list[TrialRun], terrain_override: Te
                 fig,
                 f"fig4_velocity_{tag}",
                 f"Velocity, {env}/{task}",
-                "Left: linear velocity of every trial. Right: the safest trial, the successful "
-                "one with the lowest max|roll| + max|pitch|.",
+                "Left: linear velocity of every trial (thin grey; failed: dashed red) under "
+                "each method's median speed in each second, over the samples of its successful "
+                "trials, and their interquartile band (the controller's sawtooth swing), where "
+                "two or more trials ran. Right: the safest trial, the successful one with the "
+                "lowest max|roll| + max|pitch|.",
             )
         else:
             fig4.notes.append(f"{env}/{task}: no trajectory with t, v, roll and pitch")

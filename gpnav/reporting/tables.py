@@ -8,9 +8,14 @@ Roll and pitch are the per-trial maximum of |angle|, averaged over trials (the p
 average"). The standard deviation is the population one (ddof = 0), as in ``summary.json``.
 Success counts every trial.
 
+Each metric and the success rate carry a 95 % interval in the column after them
+(``gpnav.evaluation.statistics``): the Student t interval of the mean over the same trials as the
+mean, and the Wilson score interval of the success rate. A mean of fewer than two values has none.
+
 "Best" is judged within each task, among its rows, on the mean rounded as shown: the highest
 v_avg and success rate, the lowest path length, max roll and max pitch; failed rows compete only
-on success. Ties are all best; a task with one row has no best (a lone row wins trivially).
+on success. Ties are all best; a task with one row has no best (a lone row wins trivially). Bold
+says nothing of chance: whether two methods' difference is supported is ``differences``'s table.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from gpnav.atomic import write_text
+from gpnav.evaluation.statistics import t_interval, wilson_interval
 from gpnav.reporting.runs import TrialRun, as_bool
 
 ORACLE_METHOD = "oracle"
@@ -123,6 +129,23 @@ def _fmt(mean: float, std: float, decimals: int) -> str:
     return f"{mean:.{decimals}f} ± {std:.{decimals}f}"
 
 
+def fmt_interval(lo: float, hi: float, decimals: int, percent: bool = False) -> str:
+    """``[lo, hi]`` as shown in a table's interval column (a rate in per cent); "–" for none."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return "–"
+    if percent:
+        return f"[{100 * lo:.0f}%, {100 * hi:.0f}%]"
+    return f"[{lo:.{decimals}f}, {hi:.{decimals}f}]"
+
+
+def success_cell(successes: int, trials: int) -> str:
+    """``k/n (rate%)``."""
+    return f"{successes}/{trials} ({100 * successes / trials:.0f}%)" if trials else "–"
+
+
+CI = "95% CI"
+
+
 def _best_flags(values: list[float], higher: bool) -> list[bool]:
     finite = [v for v in values if math.isfinite(v)]
     if len(values) < 2 or not finite:
@@ -149,10 +172,13 @@ def _mark_best(
 
 
 def table_one(runs: list[TrialRun]) -> Table:
-    """Table I: per env, task, method, localisation: metrics as mean ± std, success rate, trials."""
+    """Table I: per env, task, method, localisation: metrics as mean ± std, success rate, trials,
+    each with its 95 % interval."""
     groups = group_trials(runs)
     columns = ["env", "task", "method", "loc."]
-    columns += [f"{m.header} ({m.unit})" for m in TABLE_I_METRICS] + ["success", "trials"]
+    for m in TABLE_I_METRICS:
+        columns += [f"{m.header} ({m.unit})", CI]
+    columns += ["success", CI, "trials"]
     cells: list[list[str]] = []
     records: list[dict[str, Any]] = []
     for g in groups:
@@ -164,12 +190,22 @@ def table_one(runs: list[TrialRun]) -> Table:
         method = g.method if succ.any() else f"{g.method} (failed)"
         row = [g.env, g.task, method, g.localization]
         for m in TABLE_I_METRICS:
-            mean, std = mean_std(g.values(m.column, only_successes=bool(succ.any())))
+            values = g.values(m.column, only_successes=bool(succ.any()))
+            mean, std = mean_std(values)
+            lo, hi = t_interval(values)
             rec[f"{m.column}_mean"], rec[f"{m.column}_std"] = mean, std
-            row.append(_fmt(mean, std, m.decimals))
+            rec[f"{m.column}_ci_low"], rec[f"{m.column}_ci_high"] = lo, hi
+            row += [_fmt(mean, std, m.decimals), fmt_interval(lo, hi, m.decimals)]
         rec["success_rate"] = float(succ.mean()) if succ.size else math.nan
+        rec["success_ci_low"], rec["success_ci_high"] = wilson_interval(
+            int(succ.sum()), int(succ.size)
+        )
         rec["successes"], rec["trials"] = int(succ.sum()), int(succ.size)
-        row += [f"{succ.sum()}/{succ.size} ({100 * rec['success_rate']:.0f}%)", str(succ.size)]
+        row += [
+            success_cell(rec["successes"], rec["trials"]),
+            fmt_interval(rec["success_ci_low"], rec["success_ci_high"], 0, percent=True),
+            str(succ.size),
+        ]
         cells.append(row)
         records.append(rec)
     bold = [[False] * len(columns) for _ in cells]
@@ -179,14 +215,17 @@ def table_one(runs: list[TrialRun]) -> Table:
             round(r[f"{m.column}_mean"], m.decimals) if r["successes"] else math.nan
             for r in records
         ]
-        _mark_best(bold, tasks, 4 + j, shown, m.higher_is_better)
-    _mark_best(bold, tasks, 4 + len(TABLE_I_METRICS), [r["success_rate"] for r in records], True)
+        _mark_best(bold, tasks, 4 + 2 * j, shown, m.higher_is_better)
+    rates = [r["success_rate"] for r in records]
+    _mark_best(bold, tasks, 4 + 2 * len(TABLE_I_METRICS), rates, True)
     caption = (
         "Mean ± std over the successful trials of a row ((failed): no trial succeeded, so over "
         "all). Roll and pitch: the per-trial maximum of |angle|, averaged over trials. Success: "
-        "over every trial. Bold: best within a task with several rows (highest v_avg and "
-        "success, lowest length, roll and pitch). Loc.: localisation (gt = ground truth, noisy "
-        "= drift-and-noise model)."
+        "over every trial. 95% CI: Student t interval of the mean (none below two values), "
+        "Wilson score interval of the success rate. Bold: best mean within a task with several "
+        "rows (highest v_avg and success, lowest length, roll and pitch), chance not judged: see "
+        "the differences table. Loc.: localisation (gt = ground truth, noisy = drift-and-noise "
+        "model)."
     )
     return Table("table_1", "Table I: trial statistics", caption, columns, cells, bold, records)
 
@@ -219,16 +258,19 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
         "method",
         "loc.",
         "path length (m)",
+        CI,
         "oracle length (m)",
         "length / oracle",
+        CI,
         "success",
+        CI,
     ]
     cells, records = [], []
     for (env, task), gs in sorted(by_task.items()):
         oracle_groups = [g for g in gs if g.method == ORACLE_METHOD]
         oracle_len, source = math.nan, "none"
         if oracle_groups:
-            lengths = np.concatenate([_success_lengths(g) for g in oracle_groups])
+            lengths = np.concatenate([success_lengths(g) for g in oracle_groups])
             if lengths.size:
                 oracle_len, source = float(np.mean(lengths)), "driven"
         if not math.isfinite(oracle_len):
@@ -236,28 +278,33 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
             planned = [v for v in planned if math.isfinite(v)]
             if planned:
                 oracle_len, source = float(np.mean(planned)), "planned"
+        scale = 1.0 / oracle_len if math.isfinite(oracle_len) and oracle_len > 0 else math.nan
         for g in gs:
-            lengths = _success_lengths(g)
+            lengths = success_lengths(g)
             length = float(lengths.mean()) if lengths.size else math.nan
-            ratio = (
-                length / oracle_len if math.isfinite(oracle_len) and oracle_len > 0 else math.nan
-            )
+            lo, hi = t_interval(lengths)
             succ = g.successes
-            rate = float(succ.mean()) if succ.size else math.nan
-            records.append(
-                {
-                    "env": env,
-                    "task": task,
-                    "method": g.method,
-                    "localization": g.localization,
-                    "path_length_success_mean": length,
-                    "oracle_length": oracle_len,
-                    "oracle_source": source,
-                    "length_over_oracle": ratio,
-                    "success_rate": rate,
-                    "trials": int(succ.size),
-                }
-            )
+            k, n = int(succ.sum()), int(succ.size)
+            rec = {
+                "env": env,
+                "task": task,
+                "method": g.method,
+                "localization": g.localization,
+                "path_length_success_mean": length,
+                "path_length_ci_low": lo,
+                "path_length_ci_high": hi,
+                "oracle_length": oracle_len,
+                "oracle_source": source,
+                "length_over_oracle": length * scale,
+                "length_over_oracle_ci_low": lo * scale,
+                "length_over_oracle_ci_high": hi * scale,
+                "success_rate": k / n if n else math.nan,
+                "success_ci_low": wilson_interval(k, n)[0],
+                "success_ci_high": wilson_interval(k, n)[1],
+                "successes": k,
+                "trials": n,
+            }
+            records.append(rec)
             cells.append(
                 [
                     env,
@@ -265,9 +312,14 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
                     g.method,
                     g.localization,
                     "–" if not math.isfinite(length) else f"{length:.1f}",
+                    fmt_interval(lo, hi, 1),
                     "–" if not math.isfinite(oracle_len) else f"{oracle_len:.1f} ({source})",
-                    "–" if not math.isfinite(ratio) else f"{ratio:.2f}",
-                    f"{succ.sum()}/{succ.size} ({100 * rate:.0f}%)",
+                    "–"
+                    if not math.isfinite(rec["length_over_oracle"])
+                    else f"{length * scale:.2f}",
+                    fmt_interval(lo * scale, hi * scale, 2),
+                    success_cell(k, n),
+                    fmt_interval(rec["success_ci_low"], rec["success_ci_high"], 0, percent=True),
                 ]
             )
     bold = [[False] * len(columns) for _ in cells]
@@ -277,12 +329,14 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
         r["length_over_oracle"] if c else math.nan for r, c in zip(records, contenders, strict=True)
     ]
     rates = [r["success_rate"] if c else math.nan for r, c in zip(records, contenders, strict=True)]
-    _mark_best(bold, tasks, 6, ratios, False)
-    _mark_best(bold, tasks, 7, rates, True)
+    _mark_best(bold, tasks, 7, ratios, False)
+    _mark_best(bold, tasks, 9, rates, True)
     caption = (
         "Path length: mean over successful trials. Oracle: the driven oracle method's successful "
-        "trials where run (driven), else the ground-truth shortest safe path (planned). Bold: best "
-        "non-oracle method within a task."
+        "trials where run (driven), else the ground-truth shortest safe path (planned). 95% CI: "
+        "Student t interval of the mean length (and of the ratio, the oracle length taken as "
+        "fixed), Wilson score interval of the success rate. Bold: best non-oracle method within "
+        "a task, chance not judged: see the differences table."
     )
     return Table(
         "method_comparison",
@@ -295,7 +349,7 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
     )
 
 
-def _success_lengths(g: Group) -> np.ndarray:
+def success_lengths(g: Group) -> np.ndarray:
     """Finite path lengths of the group's successful trials, m."""
     return np.asarray(
         [
