@@ -47,6 +47,7 @@ def test_the_local_pool_repeats_one_process(local_run, tmp_path):
     )
 
 
+@pytest.mark.ray
 def test_ray_backend_gives_the_local_pools_rows_and_resumes(local_run, tmp_path):
     ray = pytest.importorskip("ray")
     ray.init(**ray_init_options(2))

@@ -32,12 +32,15 @@ def test_report_of_every_run_under_reports(synthetic_reports, tmp_path, monkeypa
         assert p.read_bytes().startswith(PNG_MAGIC)
         assert p.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
         assert f"figures/{p.name}" in md
-    for stem in ("table_1", "method_comparison"):
+    for stem in ("table_1", "method_comparison", "differences"):
         for suffix in (".csv", ".md", ".tex"):
             assert (out / "tables" / f"{stem}{suffix}").stat().st_size > 0
     embedded = re.findall(r"<img [^>]*src='data:image/png;base64,([A-Za-z0-9+/=]+)'", html)
     assert len(embedded) == len(pngs)
     assert all(base64.b64decode(e).startswith(PNG_MAGIC) for e in embedded)
+    # intervals in Table I; the tests' verdict per task in both renderings
+    assert "95% CI" in md and "Differences between methods" in html
+    assert "What the trials support" in html and "A/T1 (gt): no difference" in md
     assert "src='figures/" not in html and "http" not in html.split("<body>")[1]
     # env B's trials have no trajectories: its figures are skipped and the report says so
     assert not any("B" in n and n.startswith(("fig2", "fig4", "fig5")) for n in names)
