@@ -162,8 +162,14 @@ class LocalBackend(Backend):
         pending = list(jobs)
         while pending:
             pool = self._executor()
-            futures = {pool.submit(run_job, j): j for j in pending}
-            pending = []
+            futures: dict[cf.Future, Job] = {}
+            unsent: list[Job] = []
+            for j in pending:
+                try:
+                    futures[pool.submit(run_job, j)] = j
+                except cf.process.BrokenProcessPool:  # a worker died while these were sent
+                    unsent.append(j)
+            pending = unsent
             try:
                 for fut in cf.as_completed(futures):
                     try:
@@ -182,7 +188,7 @@ class LocalBackend(Backend):
                 for fut in futures:
                     fut.cancel()
                 raise
-            if pending:  # the pool broke: a fresh one for what it lost
+            if pending:  # the pool broke: a fresh one for what it lost or never took
                 self._pool.shutdown(wait=False, cancel_futures=True)
                 self._pool = None
 
