@@ -285,6 +285,7 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
             lo, hi = t_interval(lengths)
             succ = g.successes
             k, n = int(succ.sum()), int(succ.size)
+            s_lo, s_hi = wilson_interval(k, n)
             rec = {
                 "env": env,
                 "task": task,
@@ -299,8 +300,8 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
                 "length_over_oracle_ci_low": lo * scale,
                 "length_over_oracle_ci_high": hi * scale,
                 "success_rate": k / n if n else math.nan,
-                "success_ci_low": wilson_interval(k, n)[0],
-                "success_ci_high": wilson_interval(k, n)[1],
+                "success_ci_low": s_lo,
+                "success_ci_high": s_hi,
                 "successes": k,
                 "trials": n,
             }
@@ -319,7 +320,7 @@ def method_comparison(runs: list[TrialRun]) -> Table | None:
                     else f"{length * scale:.2f}",
                     fmt_interval(lo * scale, hi * scale, 2),
                     success_cell(k, n),
-                    fmt_interval(rec["success_ci_low"], rec["success_ci_high"], 0, percent=True),
+                    fmt_interval(s_lo, s_hi, 0, percent=True),
                 ]
             )
     bold = [[False] * len(columns) for _ in cells]
