@@ -86,9 +86,12 @@ def write_geotiff(
     cell: float,
     geokeys: dict[int, int] | None = None,
     nodata: float | None = None,
+    compression: str | None = None,
+    tile: tuple[int, int] | None = None,
 ) -> Path:
     """A north-up GeoTIFF (row 0 the northern edge) of ``heights`` (float32), its upper-left
-    pixel corner at ``corner``, ``cell`` units a pixel, with GeoKeys and GDAL_NODATA."""
+    pixel corner at ``corner``, ``cell`` units a pixel, with GeoKeys and GDAL_NODATA;
+    ``compression`` and ``tile`` as tifffile takes them (GDAL's ``COMPRESS``, ``TILED``)."""
     import tifffile
 
     tags = [
@@ -102,7 +105,9 @@ def write_geotiff(
     tags.append((34735, "H", len(directory), tuple(directory), False))
     if nodata is not None:
         tags.append((42113, "s", 0, f"{nodata:g}", False))
-    tifffile.imwrite(path, heights.astype(np.float32), extratags=tags)
+    tifffile.imwrite(
+        path, heights.astype(np.float32), extratags=tags, compression=compression, tile=tile
+    )
     return path
 
 

@@ -96,6 +96,27 @@ def test_a_geotiff_with_geotags_and_nodata(tmp_path: Path) -> None:
     assert is_terrain_path(path)
 
 
+@pytest.mark.parametrize(
+    ("compression", "tile"), [("lzw", None), ("deflate", (16, 16)), ("zstd", None)]
+)
+def test_a_compressed_geotiff_reads_as_the_plain_one(
+    tmp_path: Path, compression: str, tile: tuple[int, int] | None
+) -> None:
+    """DEMs as GDAL writes them with COMPRESS=LZW/DEFLATE/ZSTD (and TILED): the same terrain."""
+    heights = hills(*np.meshgrid(np.arange(48) * 0.5, np.arange(32) * 0.5))
+    plain = load_terrain(write_geotiff(tmp_path / "plain.tif", heights, (0.0, 16.0), 0.5))
+    packed = write_geotiff(
+        tmp_path / f"{compression}.tif",
+        heights,
+        (0.0, 16.0),
+        0.5,
+        compression=compression,
+        tile=tile,
+    )
+    t = load_terrain(packed)
+    assert np.array_equal(t.heights, plain.heights) and t.geometry == plain.geometry
+
+
 def test_a_geotiff_in_us_feet_scales_cells_and_heights(tmp_path: Path) -> None:
     heights = np.add.outer(np.arange(10.0), np.arange(12.0))  # ft
     path = write_geotiff(tmp_path / "ft.tif", heights, (100.0, 200.0), 2.0, {3076: 9003})
