@@ -15,7 +15,6 @@ Exit code 0 when the install matches the lock (and the guard passes), 1 otherwis
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 import shutil
@@ -25,6 +24,8 @@ import time
 import tomllib
 import venv
 from pathlib import Path
+
+import common
 
 ROOT = Path(__file__).resolve().parents[1]
 LOCK = ROOT / "requirements-py311.lock"
@@ -94,11 +95,11 @@ def diff(lock: dict[str, str], frozen: dict[str, str], torch: str) -> list[str]:
 
 
 def main() -> int:
-    args = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    args = common.parser(__doc__)
     args.add_argument("--venv", type=Path, default=Path("/tmp/lockvenv"), help="made anew")
     args.add_argument("--apt", action="store_true", help="run the block's apt-get steps too")
     args.add_argument("--behaviour", action="store_true", help="then run the behaviour guard")
-    opts = args.parse_args()
+    opts, record = common.start(__file__, __doc__, args)
 
     if opts.venv.exists():
         shutil.rmtree(opts.venv)
@@ -112,7 +113,8 @@ def main() -> int:
     print(f"+ {commands}", flush=True)
     start = time.monotonic()
     subprocess.run(["bash", "-euo", "pipefail", "-c", commands], cwd=ROOT, env=env, check=True)
-    print(f"setup took {time.monotonic() - start:.0f} s")
+    setup_s = time.monotonic() - start
+    print(f"setup took {setup_s:.0f} s")
 
     python = str(bindir / "python")
     freeze = subprocess.run(
@@ -136,15 +138,30 @@ def main() -> int:
     print(f"pip check: {check.stdout.strip() or check.stderr.strip()}")
     print("\n".join(differences) or "pip freeze matches the lock exactly")
     failed = bool(differences) or check.returncode != 0
-
+    guard_line = "not run (--behaviour)"
     if opts.behaviour:
         guard = [python, "-m", "pytest", "-rs", "-p", "no:cacheprovider"]
         guard.append("tests/test_behaviour.py")
         print(f"+ {' '.join(guard)}", flush=True)
         ran = subprocess.run(guard, cwd=ROOT, env=env, capture_output=True, text=True)
-        print(ran.stdout.strip().splitlines()[-1])
+        guard_line = ran.stdout.strip().splitlines()[-1]
+        print(guard_line)
         # the guard skips itself on another install: here a skip is a failure too
         failed |= ran.returncode != 0 or "skipped" in ran.stdout.lower()
+    record.table(
+        "a fresh venv installed by the README's setup block, against the lock",
+        ["check", "result"],
+        [
+            ["setup (download and install)", f"{setup_s:.0f} s"],
+            ["lock", f"{len(lock)} packages (torch pinned in pyproject.toml)"],
+            ["venv", f"{len(frozen)} pinned + {len(editable)} editable (gpnav)"],
+            ["torch", f"{frozen.get('torch')} (pyproject pins {torch_pin()})"],
+            ["pip freeze --all against the lock", "; ".join(differences) or "identical"],
+            ["pip check", check.stdout.strip() or check.stderr.strip()],
+            ["behaviour guard in the venv (recorded digests)", guard_line],
+        ],
+    )
+    record.write()
     return 1 if failed else 0
 
 

@@ -26,6 +26,13 @@ import common
 PROTOCOL = common.ROOT / "gpnav" / "protocols" / "table1.yaml"
 
 
+def markdown_table(path: Path) -> tuple[list[str], list[list[str]]]:
+    """The header and rows of a Markdown table the report wrote (bold marks dropped)."""
+    lines = [line for line in path.read_text().splitlines() if line.startswith("|")]
+    cells = [[c.strip().replace("**", "") for c in line.strip("|").split("|")] for line in lines]
+    return cells[0], cells[2:]
+
+
 def main() -> None:
     parser = common.parser(__doc__)
     parser.add_argument("--workers", type=int, default=1, help="trial worker processes")
@@ -45,9 +52,36 @@ def main() -> None:
             sys.exit(f"table1: {cmd[3]} failed (its error above); the trial folders stand")
     if args.dry_run:
         return
-    with open(report_dir / "tables" / "table_1.csv", newline="") as f:
-        header, *cells = list(csv.reader(f))
-    record.table("Table I (gpnav report)", header, cells, show=False)
+    tables = report_dir / "tables"
+    for name, title in (
+        ("table_1", "Table I: mean +- std over successful trials, 95 % intervals (t; Wilson)"),
+        ("method_comparison", "each method's path over the oracle's, and its success"),
+    ):
+        record.table(title, *markdown_table(tables / f"{name}.md"), show=False)
+    with open(tables / "differences.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    tested = [r for r in rows if r["p_holm"] not in ("", "nan")]
+    supported = [r for r in tested if r["supported"] == "True"]
+    record.table(
+        f"differences the trials support (Holm-adjusted p < 0.05): {len(supported)} of "
+        f"{len(tested)} tested comparisons",
+        ["env", "task", "loc.", "methods", "what", "a", "b", "test", "p (Holm)"],
+        [
+            [
+                r["env"],
+                r["task"],
+                r["localization"],
+                f"{r['method_a']} vs {r['method_b']}",
+                r["what"],
+                r["a"],
+                r["b"],
+                r["test"],
+                f"{float(r['p_holm']):.2g}",
+            ]
+            for r in supported
+        ],
+        show=False,
+    )
     record.write()
 
 
