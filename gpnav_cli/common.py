@@ -164,6 +164,8 @@ def topic_option() -> Any:
 
 
 ConfigOption = Annotated[Path | None, typer.Option("--config", help="YAML or TOML configuration.")]
+StartOption = Annotated[str | None, typer.Option("--start", help="Start X,Y in m.")]
+GoalOption = Annotated[str | None, typer.Option("--goal", help="Goal X,Y in m.")]
 WorkersOption = Annotated[
     int | None,
     typer.Option("--workers", min=1, max=64, help="Worker processes (default: the CPU count)."),

@@ -9,7 +9,10 @@ from typing import Annotated, Any
 import typer
 
 from gpnav_cli.common import (
+    ConfigOption,
+    GoalOption,
     HeightScaleOption,
+    StartOption,
     TerrainResolutionOption,
     cli_errors,
     console,
@@ -26,21 +29,15 @@ def info(
     max_frames: int = typer.Option(
         50, "--max-frames", min=0, help="Frames read for point statistics (0: all)."
     ),
-    start: Annotated[
-        str | None, typer.Option("--start", help="Terrain: start X,Y in m, checked for safety.")
-    ] = None,
-    goal: Annotated[
-        str | None, typer.Option("--goal", help="Terrain: goal X,Y in m; the oracle's path.")
-    ] = None,
+    start: StartOption = None,
+    goal: GoalOption = None,
     terrain_resolution: TerrainResolutionOption = None,
     height_scale: HeightScaleOption = None,
     preset: Annotated[
         str | None,
         typer.Option("--preset", help="Terrain: environment A's or B's robot limits."),
     ] = None,
-    config: Annotated[
-        Path | None, typer.Option("--config", help="Terrain: YAML or TOML configuration.")
-    ] = None,
+    config: ConfigOption = None,
     figure: Annotated[
         Path | None,
         typer.Option("--figure", help="Terrain: the PNG (default reports/terrain-<name>.png)."),

@@ -12,7 +12,9 @@ from gpnav_cli.common import (
     AddressOption,
     BackendOption,
     ConfigOption,
+    GoalOption,
     HeightScaleOption,
+    StartOption,
     TerrainResolutionOption,
     WorkersOption,
     cli_errors,
@@ -104,8 +106,8 @@ def trial(
             help="Extend a --terrain by this many m on every side with its border heights.",
         ),
     ] = 0.0,
-    start: Annotated[str | None, typer.Option("--start", help="Start X,Y in m.")] = None,
-    goal: Annotated[str | None, typer.Option("--goal", help="Goal X,Y in m.")] = None,
+    start: StartOption = None,
+    goal: GoalOption = None,
     preset: Annotated[
         str | None,
         typer.Option(
