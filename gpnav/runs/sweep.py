@@ -143,8 +143,9 @@ def write_sweep_csv(path: Path, rows: list[dict[str, Any]], grid_keys: list[str]
 
 
 # One trial's wall time on one worker, per metre of straight line from start to goal, by method;
-# an installed method counts as gp-rrt. Measured on T1, T2 and T4 (docs/evaluation.md).
-SECONDS_PER_M = {"gp-rrt": 0.41, "grid-rrt": 0.18, "putn-like": 0.18, "oracle": 0.12}
+# an installed method counts as gp-rrt. From the shipped Table I protocol's trials
+# (docs/evaluation.md).
+SECONDS_PER_M = {"gp-rrt": 0.12, "grid-rrt": 0.08, "putn-like": 0.06, "oracle": 0.05}
 COMBINATION_S = 0.5  # what a combination costs beyond its trials (its oracle length, summary)
 PARALLEL_SLOWDOWN = 1.8  # a trial's wall time beside others on a pool, over its time alone
 
