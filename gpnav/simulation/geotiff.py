@@ -14,6 +14,7 @@ A TIFF without a geotransform is a plain image: it needs ``cell_size_m``, and is
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,7 @@ import numpy as np
 from gpnav.errors import InputError, first_line
 from gpnav.grid import GridGeometry
 from gpnav.simulation.crs import Units, parse_geokey_directory, units_from_geokeys
-from gpnav.simulation.dtm import centring_offset, fill_holes
+from gpnav.simulation.dtm import MAX_CELLS, centring_offset, fill_holes
 from gpnav.simulation.terrain import Terrain
 
 PIXEL_SCALE, TIEPOINT, TRANSFORMATION = 33550, 33922, 34264
@@ -31,15 +32,30 @@ RASTER_TYPE, PIXEL_IS_POINT = 1025, 2
 
 
 def _read(path: Path) -> tuple[np.ndarray, dict[int, Any]]:
+    """The first image's heights and its tags; its size is checked before it is decoded."""
     import tifffile
 
+    tifffile_log = logging.getLogger("tifffile")  # it logs what it skips; the error says it once
+    level, tifffile_log.level = tifffile_log.level, logging.CRITICAL
     try:
         with tifffile.TiffFile(path) as tif:
+            if not tif.pages:
+                raise InputError("no image in the TIFF", path)
             page = tif.pages.first
+            cells = int(np.prod(page.shape[:2]))
+            if cells > MAX_CELLS:
+                raise InputError(
+                    f"an image of {page.shape[0]} x {page.shape[1]} pixels (at most {MAX_CELLS:,})",
+                    path,
+                )
             tags = {tag.code: tag.value for tag in page.tags}
             data = page.asarray()
+    except InputError:
+        raise
     except Exception as exc:  # tifffile's TiffFileError, codec and OS errors of a damaged file
         raise InputError(f"cannot read TIFF ({first_line(exc)})", path) from None
+    finally:
+        tifffile_log.level = level
     data = np.squeeze(data)
     if data.ndim != 2:
         raise InputError(f"a DEM has one band of 2-D heights, got an array {data.shape}", path)
@@ -107,7 +123,9 @@ def geotiff_terrain(path: Path, cell_size_m: float | None = None) -> Terrain:
         origin = np.array([-(w - 1) / 2 * cell_m, -(h - 1) / 2 * cell_m])
         heights, valid = np.flipud(heights), np.flipud(valid)
     else:
-        raise InputError("a TIFF without a geotransform needs a cell size", path)
+        raise InputError(
+            "a TIFF without a geotransform needs its cell size (--terrain-resolution)", path
+        )
     if min(h, w) < 2:
         raise InputError(f"heights must be at least 2 x 2, got {heights.shape}", path)
     geometry = GridGeometry((h, w), (float(origin[0]), float(origin[1])), cell_m)

@@ -116,6 +116,7 @@ def las_terrain(path: Path, cell_m: float = 0.1) -> Terrain:
         "cell_size_m": cell_m,
         "offset_m": offset.tolist(),
         "nodes": int(len(nodes)),
+        "file": _file_summary(las, units),
     }
     return Terrain(heights, geometry, path.stem, source=source)
 
@@ -133,11 +134,9 @@ def _cell_nodes(points: np.ndarray, geometry: Any, lowest: bool) -> np.ndarray:
     return sums / counts[:, None]
 
 
-def las_summary(path: Path) -> dict[str, Any]:
+def _file_summary(las: Any, units: Units) -> dict[str, Any]:
     """What ``gpnav info`` says of a LAS/LAZ file: version, point format and count, classes,
-    extent (file units and m) and units."""
-    las = read_las(path)
-    units = las_units(las, path)
+    extent (file units and m)."""
     classes, counts = np.unique(np.asarray(las.classification, dtype=np.int64), return_counts=True)
     header = las.header
     lo, hi = np.asarray(header.mins, float), np.asarray(header.maxs, float)
@@ -152,5 +151,4 @@ def las_summary(path: Path) -> dict[str, Any]:
         ],
         "extent": {"min": lo.tolist(), "max": hi.tolist()},
         "extent_m": {"min": (lo * scale).tolist(), "max": (hi * scale).tolist()},
-        "units": units.describe(),
     }

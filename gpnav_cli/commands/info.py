@@ -98,13 +98,10 @@ def _scan_info(input: str, topic: str | None, max_frames: int) -> None:
     console.print(table)
 
 
-def _las_info(path: Path) -> None:
+def _las_info(s: dict[str, Any], u: dict[str, Any]) -> None:
+    """The file's own facts (``las_terrain``'s ``source["file"]``) and its units."""
     from rich.table import Table
 
-    from gpnav.simulation.las import las_summary
-
-    s = las_summary(path)
-    u = s["units"]
     crs = f", {u['crs']}" if u["crs"] else ""
     console.print(
         f"LAS {s['version']}, point format {s['point_format']}, {s['points']:,} points; units "
@@ -139,10 +136,10 @@ def _terrain_info(
     from gpnav.simulation.terrain import describe_source
 
     cfg = preset_config(check_preset(preset) if preset else None, config)
-    console.print(f"[bold]{path}[/bold]: terrain")
-    if path.suffix.lower() in (".las", ".laz"):
-        _las_info(path)
     terrain = load_terrain(path, resolution or 0.1, resolution, height_scale)
+    console.print(f"[bold]{path}[/bold]: terrain")
+    if "file" in terrain.source:  # a LAS/LAZ file
+        _las_info(terrain.source["file"], terrain.source["units"])
     look = look_at_terrain(terrain, cfg.robot, *(xy or (None, None)))
     _print_look(look.facts, describe_source(terrain.source))
     out = figure or Path("reports") / f"terrain-{terrain.name}.png"

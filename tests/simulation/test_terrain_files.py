@@ -117,6 +117,15 @@ def test_a_compressed_geotiff_reads_as_the_plain_one(
     assert np.array_equal(t.heights, plain.heights) and t.geometry == plain.geometry
 
 
+def test_a_geotiff_too_large_is_refused_before_it_is_decoded(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = write_geotiff(tmp_path / "big.tif", np.zeros((40, 50)), (0.0, 20.0), 0.5)
+    monkeypatch.setattr("gpnav.simulation.geotiff.MAX_CELLS", 1999)
+    with pytest.raises(InputError, match=r"big\.tif: an image of 40 x 50 pixels \(at most 1,999\)"):
+        load_terrain(path)
+
+
 def test_a_geotiff_in_us_feet_scales_cells_and_heights(tmp_path: Path) -> None:
     heights = np.add.outer(np.arange(10.0), np.arange(12.0))  # ft
     path = write_geotiff(tmp_path / "ft.tif", heights, (100.0, 200.0), 2.0, {3076: 9003})
