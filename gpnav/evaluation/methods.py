@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 from importlib.metadata import EntryPoint, entry_points
 
 import numpy as np
@@ -126,8 +127,10 @@ def _summary(obj: object) -> str:
     return doc.splitlines()[0].replace("``", "") if doc else ""
 
 
+@cache
 def _installed() -> list[EntryPoint]:
-    """The entry points of ``ENTRY_POINT_GROUP`` in the environment, by name."""
+    """The entry points of ``ENTRY_POINT_GROUP`` in the environment, by name (read once a
+    process: every trial's method is made through them)."""
     return sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda ep: ep.name)
 
 

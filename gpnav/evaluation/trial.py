@@ -26,13 +26,12 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 
 from gpnav.config import GpnavConfig
 from gpnav.control.diff_drive import WaypointFollower
-from gpnav.errors import GpnavError, InputError
+from gpnav.errors import InputError
 from gpnav.evaluation.methods import MethodContext, MethodStep, make_method
 from gpnav.evaluation.trial_ends import EndRules
 from gpnav.evaluation.trial_record import TrialRecord, TrialResult
@@ -76,9 +75,9 @@ def run_trial(
     """Drive from ``start_xy`` to ``goal_xy`` (fixed frame, m) on ``terrain``; see the module doc.
 
     ``keep_scans`` keeps the trial's scans (with attitude and estimated pose) in the result, for
-    ``record_scans`` to write as a ROS2 MCAP bag that ``gpnav map`` reads. The PyBullet world is
-    this process's shared one (``shared_world``): a worker's next trial on the same terrain keeps
-    its heightfield.
+    ``gpnav.runs.trials.record_scans`` to write as a ROS2 MCAP bag that ``gpnav map`` reads.
+    The PyBullet world is this process's shared one (``shared_world``): a worker's next trial on
+    the same terrain keeps its heightfield.
     """
     _check_point(terrain, start_xy, "start")
     _check_point(terrain, goal_xy, "goal")
@@ -257,15 +256,3 @@ class _ClosedLoop:
         self.world.command(self.v_cmd, self.w_cmd)
         self.world.step_for(self.period_s)
         self.record.stage["physics"] += time.perf_counter() - t_phys
-
-
-def record_scans(path: str | Path, scans: list[Scan]) -> None:
-    """A trial's scans as a ROS2 MCAP bag at ``path`` (nothing for no scans)."""
-    from gpnav.ingest.writers import write_bag
-
-    if not scans:
-        return
-    try:
-        write_bag(path, scans, kind="mcap")
-    except (OSError, ValueError) as exc:
-        raise GpnavError(f"{path}: cannot write the trial's bag ({exc})") from exc

@@ -47,9 +47,6 @@ class Frame:
     def __setitem__(self, name: str, value: Any) -> None:
         self.named[name] = value
 
-    def __contains__(self, name: str) -> bool:
-        return name in self.named
-
 
 @dataclass(frozen=True)
 class Stage:

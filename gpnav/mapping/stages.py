@@ -104,9 +104,7 @@ def contact_plane(frame: Frame) -> None:
     cfg, sgp, robot, pose = frame.cfg, frame.cfg.sgp, frame.cfg.robot, frame.pose
     contact = None
     if sgp.standing_start:
-        roll = pitch = 0.0
-        if cfg.preprocess.level and pose is not None and np.all(np.isfinite(pose[3:5])):
-            roll, pitch = float(pose[3]), float(pose[4])
+        roll, pitch = _roll_pitch(pose) if cfg.preprocess.level else (0.0, 0.0)
         contact = contact_points(
             robot.sensor_height_m, robot.length_m, robot.width_m, sgp.contact_spacing_m, roll, pitch
         )

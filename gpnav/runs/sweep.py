@@ -34,7 +34,9 @@ def combination_folder(root: Path, combo: Combination) -> RunFolder:
 def table_folders(root: Path) -> list[Path]:
     """The trial folders of a sweep's combinations without grid values (``*/defaults``): the
     rows of Table I, which a grid's combinations (one row each per value) are not."""
-    return sorted(p.parent for p in Path(root).glob(f"*/{DEFAULTS}/trials.csv"))
+    return [
+        p for p in sorted(Path(root).glob(f"*/{DEFAULTS}")) if RunFolder(p).trials_csv.is_file()
+    ]
 
 
 def sweep_row(combo: Combination, summary: dict[str, Any], wall_s: float) -> dict[str, Any]:

@@ -30,10 +30,11 @@ import numpy as np
 from gpnav import __version__
 from gpnav.atomic import write_json, write_npz
 from gpnav.config import to_dict
-from gpnav.errors import ConfigError, InputError
+from gpnav.errors import ConfigError, GpnavError, InputError
 from gpnav.evaluation.backends import Backend, TrialOutput, TrialSpec, jobs_for
 from gpnav.evaluation.metrics import summarise
 from gpnav.evaluation.scenario import Scenario
+from gpnav.ingest.scan import Scan
 from gpnav.runs.folder import RunFolder
 from gpnav.runs.tables import read_trials_csv, write_trials_csv
 
@@ -51,10 +52,19 @@ class RunSummary:
 def write_output(folder: RunFolder, out: TrialOutput) -> None:
     """A finished trial's trajectory (and bag) in ``folder``, atomically."""
     write_npz(folder.trajectory_path(out.trial), **out.arrays, row=np.asarray(str(out.row)))
-    if out.scans:
-        from gpnav.evaluation.trial import record_scans
+    record_scans(folder.bag_path(out.trial), out.scans)
 
-        record_scans(folder.bag_path(out.trial), out.scans)
+
+def record_scans(path: Path, scans: list[Scan]) -> None:
+    """A trial's scans as a ROS2 MCAP bag at ``path`` (nothing for no scans)."""
+    from gpnav.ingest.writers import write_bag
+
+    if not scans:
+        return
+    try:
+        write_bag(path, scans, kind="mcap")
+    except (OSError, ValueError) as exc:
+        raise GpnavError(f"{path}: cannot write the trial's bag ({exc})") from exc
 
 
 def _oracle_length(spec: TrialSpec) -> float | None:
