@@ -71,6 +71,21 @@ class LocalMap(NamedLayers):
         """The map of ``scan`` (its stamp and index) with ``layers`` on ``geometry``."""
         return cls(geometry, layers, stamp_ns=scan.stamp_ns, frame_index=scan.index, **fields)
 
+    def as_saved(self) -> LocalMap:
+        """This map as its file holds it (what ``load`` of ``save`` gives back): float32 layers, a
+        pose only when all of it is finite."""
+        pose = None if self.pose is None else np.asarray(self.pose, dtype=float)
+        return LocalMap(
+            geometry=self.geometry,
+            layers={n: np.asarray(v, dtype=np.float32) for n, v in self.layers.items()},
+            stamp_ns=self.stamp_ns,
+            frame_index=self.frame_index,
+            pose=pose if pose is not None and np.all(np.isfinite(pose)) else None,
+            hyperparameters=self.hyperparameters,
+            config=self.config,
+            timings_s=self.timings_s,
+        )
+
     def save(self, path: str | Path) -> None:
         """Write atomically as ``.npz``."""
         pose = np.full(6, np.nan) if self.pose is None else np.asarray(self.pose, float)

@@ -109,8 +109,9 @@ def map_input(
     (no finite point, too few to fit) is recorded in the summary and the run goes on;
     ``InputError`` when no frame at all could be mapped, or when the input breaks mid-way
     (after the summary of what was done is written). ``progress(done, total)`` is called after
-    each frame; ``on_frame(local_map)`` after each frame written (e.g. to plan on it while the
-    input is read: ``gpnav plan --frames``).
+    each frame; ``on_frame(local_map)`` after each frame written, with the map as its file holds
+    it (``LocalMap.as_saved``; e.g. to plan on it while the input is read: ``gpnav plan
+    --frames``).
 
     With ``terrain`` (the true surface, named ``terrain_source`` in the summary) every posed
     frame of the folder is scored (``gpnav.runs.truth``) into the summary under ``truth``, and
@@ -233,12 +234,13 @@ def _save_frame(run: _Run, local_map: LocalMap, index: int) -> None:
     local_map.save(run.folder.frames.path(index))
     if run.figures:
         _write_panel(local_map, run.folder.frames.path(index, ".png"))
+    saved = local_map.as_saved()  # what a resumed run would read back: scored and planned on
     if run.scores is not None:
-        run.scores.add(index, local_map)
+        run.scores.add(index, saved)
     run.per_frame.append(local_map.timings_s)
     run.result.written.append(index)
     if run.on_frame is not None:
-        run.on_frame(local_map)
+        run.on_frame(saved)
 
 
 def _write_summary(

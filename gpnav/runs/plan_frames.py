@@ -339,8 +339,6 @@ def _plan_scan_input(
     total = len(selection)
 
     def on_frame(local_map: LocalMap) -> None:
-        # the float32 layers of the saved frame file, so the plan equals a plan made from it
-        local_map.layers = {n: np.asarray(v, dtype=np.float32) for n, v in local_map.layers.items()}
         index = int(local_map.frame_index)
         planner.plan(local_map, str(out.frames.path(index)))
         if progress is not None:

@@ -79,12 +79,8 @@ def _map_from_scan(path: Path, frame: int | None, cfg: GpnavConfig) -> tuple[Loc
     if not 0 <= k < source.count:
         raise InputError(f"no frame {k} (it holds {source.count})", path)
     scan = next(iter(source.scans(range(k, k + 1))))
-    local_map = map_scan(scan, cfg)
-    # the float32 layers of a saved frame file, so the plan equals the plan from the saved map
-    local_map.layers = {n: np.asarray(v, dtype=np.float32) for n, v in local_map.layers.items()}
-    if local_map.pose is not None:
-        local_map.pose = np.asarray(local_map.pose, dtype=float)
-    return local_map, f"{path} frame {k}"
+    # as a saved frame file holds it, so the plan equals the plan from the saved map
+    return map_scan(scan, cfg).as_saved(), f"{path} frame {k}"
 
 
 def load_input_map(

@@ -20,21 +20,6 @@ from gpnav.runs.folder import RunFolder
 from gpnav.simulation.terrain import Terrain
 
 
-def as_saved(local_map: LocalMap) -> LocalMap:
-    """``local_map`` as its file holds it: float32 layers, a pose only when all of it is finite."""
-    pose = None if local_map.pose is None else np.asarray(local_map.pose, dtype=float)
-    return LocalMap(
-        geometry=local_map.geometry,
-        layers={n: np.asarray(v, dtype=np.float32) for n, v in local_map.layers.items()},
-        stamp_ns=local_map.stamp_ns,
-        frame_index=local_map.frame_index,
-        pose=pose if pose is not None and np.all(np.isfinite(pose)) else None,
-        hyperparameters=local_map.hyperparameters,
-        config=local_map.config,
-        timings_s=local_map.timings_s,
-    )
-
-
 class FrameScores:
     """The scores of a map run's frames against ``terrain`` (named ``source`` in the summary)."""
 
@@ -43,9 +28,8 @@ class FrameScores:
         self.source = source
         self.frames: dict[int, dict[str, float | int] | None] = {}  # None: the frame has no pose
 
-    def add(self, index: int, local_map: LocalMap) -> None:
-        """Score frame ``index``, just written from ``local_map``."""
-        saved = as_saved(local_map)
+    def add(self, index: int, saved: LocalMap) -> None:
+        """Score frame ``index`` on its map as its file holds it (``LocalMap.as_saved``)."""
         self.frames[index] = None if saved.pose is None else score_frame(saved, self.terrain)
 
     def entry(self, folder: RunFolder) -> dict[str, Any] | None:
