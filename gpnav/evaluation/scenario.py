@@ -103,8 +103,7 @@ def resolve_scenario(
 
         terrain = load_terrain(
             terrain_path,
-            resolution_m=terrain_resolution_m or 0.1,
-            cell_size_m=terrain_resolution_m,
+            resolution_m=terrain_resolution_m,
             height_scale=height_scale,
             apron_m=apron_m,
         )

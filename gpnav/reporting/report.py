@@ -71,12 +71,8 @@ def resolve_terrain(
     from gpnav.simulation.loaders import load_terrain
 
     options = options or {}
-    resolution = options.get("resolution_m")
     return load_terrain(
-        Path(text),
-        resolution_m=resolution or 0.1,
-        cell_size_m=resolution,
-        height_scale=options.get("height_scale"),
+        Path(text), options.get("resolution_m"), height_scale=options.get("height_scale")
     )
 
 

@@ -4,9 +4,9 @@ The reader is chosen by suffix or folder shape (``READERS`` below):
 
 - ``.npz``: ``heights`` (H x W, m; row = y, column = x), ``cell_size`` (m) and optionally ``origin``
   (x, y of the centre of cell (0, 0)); without it the raster is centred on the origin.
-- ``.npy``: the heights only; give ``cell_size_m``.
+- ``.npy``: the heights only; give its cell size (``resolution_m``).
 - ``.png``: a greyscale (16-bit) image, top row = largest y; height = pixel value *
-  ``height_scale`` (m per count); give ``cell_size_m``. Centred on the origin.
+  ``height_scale`` (m per count); give its cell size (``resolution_m``). Centred on the origin.
 - ``.las``, ``.laz``: a LiDAR point cloud, its DTM at ``resolution_m`` (``gpnav.simulation.las``).
 - ``.tif``, ``.tiff``: a GeoTIFF DEM, its own cell size and origin (``gpnav.simulation.geotiff``).
 - ``.dae`` (COLLADA, parsed here with xml.etree: ``<unit meter>``, ``<up_axis>``, node
@@ -38,52 +38,51 @@ from gpnav.simulation.crs import Units
 from gpnav.simulation.terrain import Terrain
 
 MESH_SUFFIXES = (".dae", ".obj", ".stl", ".ply", ".off")
+RASTER_RESOLUTION_M = 0.1  # the raster cell of a mesh or LiDAR cloud where none is given
 
 
 def load_terrain(
     path: str | Path,
-    resolution_m: float = 0.1,
-    cell_size_m: float | None = None,
+    resolution_m: float | None = None,
     height_scale: float | None = None,
     apron_m: float = 0.0,
 ) -> Terrain:
     """The DEM, LiDAR cloud or mesh at ``path`` as a heightfield terrain (module docstring).
 
-    ``resolution_m`` is the raster cell size of meshes and LAS/LAZ clouds; ``cell_size_m`` that
-    of .npy and .png DEMs (and of a TIFF without a geotransform); ``height_scale`` the metres per
-    count of a .png; ``apron_m`` extends the terrain on every side with its border heights
-    (``Terrain.with_apron``).
+    ``resolution_m`` is the raster cell of meshes and LAS/LAZ clouds (default
+    ``RASTER_RESOLUTION_M``) and the cell size that .npy and .png DEMs (and a TIFF without a
+    geotransform) need; ``height_scale`` the metres per count of a .png; ``apron_m`` extends the
+    terrain on every side with its border heights (``Terrain.with_apron``).
     """
     if apron_m < 0:
         raise InputError(f"apron must not be negative, got {apron_m}", path)
-    return _load(Path(path), resolution_m, cell_size_m, height_scale).with_apron(apron_m)
+    return _load(Path(path), resolution_m, height_scale).with_apron(apron_m)
 
 
-def _load(
-    path: Path, resolution_m: float, cell_size_m: float | None, height_scale: float | None
-) -> Terrain:
+def _load(path: Path, resolution_m: float | None, height_scale: float | None) -> Terrain:
     if not path.exists():
         raise InputError("no such file or folder", path)
-    if resolution_m <= 0:
+    if resolution_m is not None and resolution_m <= 0:
         raise InputError(f"resolution must be positive, got {resolution_m}", path)
+    raster_m = RASTER_RESOLUTION_M if resolution_m is None else resolution_m
     suffix = path.suffix.lower()
     if path.is_dir():
-        terrain = rasterise(read_sdf_triangles(_find_sdf(path)), resolution_m, path.name)
+        terrain = rasterise(read_sdf_triangles(_find_sdf(path)), raster_m, path.name)
         kind = "Gazebo model"
     elif suffix in (".las", ".laz"):
         from gpnav.simulation.las import las_terrain
 
-        return las_terrain(path, resolution_m)
+        return las_terrain(path, raster_m)
     elif suffix in (".tif", ".tiff"):
         from gpnav.simulation.geotiff import geotiff_terrain
 
-        return geotiff_terrain(path, cell_size_m)
+        return geotiff_terrain(path, resolution_m)
     elif suffix in DEM_READERS:
-        heights, cell, origin = DEM_READERS[suffix](path, cell_size_m, height_scale)
+        heights, cell, origin = DEM_READERS[suffix](path, resolution_m, height_scale)
         terrain = dem_terrain(heights, cell, origin, path)
         kind = f"{suffix[1:]} DEM"
     elif suffix in MESH_READERS:
-        terrain = rasterise(MESH_READERS[suffix](path), resolution_m, path.stem)
+        terrain = rasterise(MESH_READERS[suffix](path), raster_m, path.stem)
         kind = f"{suffix[1:]} mesh"
     else:
         known = ", ".join([*DEM_READERS, ".las", ".laz", ".tif", *MESH_READERS, "a model folder"])

@@ -136,7 +136,7 @@ def _terrain_info(
     from gpnav.simulation.terrain import describe_source
 
     cfg = preset_config(check_preset(preset) if preset else None, config)
-    terrain = load_terrain(path, resolution or 0.1, resolution, height_scale)
+    terrain = load_terrain(path, resolution, height_scale)
     console.print(f"[bold]{path}[/bold]: terrain")
     if "file" in terrain.source:  # a LAS/LAZ file
         _las_info(terrain.source["file"], terrain.source["units"])

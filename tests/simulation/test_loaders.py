@@ -55,7 +55,7 @@ def test_npz_round_trip(tmp_path: Path) -> None:
 def test_npy_needs_its_cell_size(tmp_path: Path) -> None:
     heights = np.linspace(0, 1, 12).reshape(3, 4)
     np.save(tmp_path / "dem.npy", heights)
-    t = load_terrain(tmp_path / "dem.npy", cell_size_m=2.0)
+    t = load_terrain(tmp_path / "dem.npy", resolution_m=2.0)
     assert np.array_equal(t.heights, heights) and t.geometry.resolution_m == 2.0
     with pytest.raises(
         InputError, match=r"dem\.npy: a \.npy terrain needs its cell size \(--terrain-resolution\)"
@@ -66,11 +66,11 @@ def test_npy_needs_its_cell_size(tmp_path: Path) -> None:
 def test_png16_round_trip(tmp_path: Path) -> None:
     counts = np.random.default_rng(1).integers(0, 65535, size=(20, 25)).astype(np.uint16)
     Image.fromarray(counts).save(tmp_path / "dem.png")  # top row of the image = largest y
-    t = load_terrain(tmp_path / "dem.png", cell_size_m=0.2, height_scale=1e-4)
+    t = load_terrain(tmp_path / "dem.png", resolution_m=0.2, height_scale=1e-4)
     assert t.heights == pytest.approx(np.flipud(counts) * 1e-4, abs=1e-12)
     assert t.heights[-1, 0] == pytest.approx(counts[0, 0] * 1e-4)
     with pytest.raises(InputError, match="height scale"):
-        load_terrain(tmp_path / "dem.png", cell_size_m=0.2)
+        load_terrain(tmp_path / "dem.png", resolution_m=0.2)
 
 
 @pytest.mark.parametrize("suffix", [".obj", ".stl"])
