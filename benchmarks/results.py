@@ -29,6 +29,7 @@ ORDER = (
     "bench_trial",
     "table1",
     "bench_pits",
+    "bench_efficiency",
     "bench_ingest",
     "bench_export",
     "fuzz_inputs",
