@@ -60,7 +60,8 @@ class Method(Protocol):
     A method may also have ``look(scan, goal_xy_map, seed, path_xy_map) -> MethodStep``: map the
     scan, keep ``path_xy_map`` (the rest of the path it follows) when it stays clear on the new
     map, else plan as ``step`` does; a trial then looks again as the robot drives
-    (``TrialConfig.rescan_distance_m``).
+    (``TrialConfig.rescan_distance_m``). With ``remember(scan) -> None`` it also gets scans
+    that make no map, every ``TrialConfig.memory_scan_distance_m`` driven (off by default).
     """
 
     name: str

@@ -24,7 +24,7 @@ from gpnav.config import GpnavConfig
 from gpnav.errors import ConfigError
 from gpnav.evaluation.baselines import GridRrtMethod, OracleMethod, PutnLikeMethod, path_plan
 from gpnav.evaluation.method_step import Method, MethodContext, MethodStep
-from gpnav.grid import world_to_map_xy
+from gpnav.grid import map_to_world_xy, world_to_map_xy
 from gpnav.ingest.scan import Scan
 
 __all__ = [
@@ -49,11 +49,20 @@ class GpRrtMethod:
     def __init__(self, cfg: GpnavConfig, context: MethodContext | None = None) -> None:
         from gpnav.mapping.memory import PointMemory
         from gpnav.mapping.sgp import SGPElevationMap
+        from gpnav.planning.cost_to_go import ObstacleMemory
 
         self.cfg = cfg
+        self.obstacles = ObstacleMemory()  # what the sub-goal's remaining distance goes round
         self.model = SGPElevationMap(cfg.sgp)  # warm-starts from frame to frame
         self.memory = PointMemory(cfg.preprocess.memory_scans)
         self.visited: list[np.ndarray] = []  # sensor positions of past scans, fixed frame
+
+    def remember(self, scan: Scan) -> None:
+        """Keep a scan that makes no map in the point memory (the blind disc's later view)."""
+        from gpnav.ingest.preprocess import preprocess
+
+        if scan.pose is not None:
+            self.memory.add(preprocess(scan, self.cfg.preprocess, self.cfg.grid), scan.pose)
 
     def step(self, scan: Scan, goal_xy_map: tuple[float, float], seed: int) -> MethodStep:
         return self.look(scan, goal_xy_map, seed, None)
@@ -79,12 +88,16 @@ class GpRrtMethod:
             self.model.reset()
             return MethodStep(None, None, time.perf_counter() - t0, 0.0, str(exc))
         t1 = time.perf_counter()
-        visited = None
+        visited, goal_cost = None, None
+        planner, robot = self.cfg.planner, self.cfg.robot
         if scan.pose is not None:
+            if planner.subgoal_rule == "cost_to_go":
+                self.obstacles.add(local_map, planner.tau_crit)
+                goal_world = map_to_world_xy(np.asarray(goal_xy_map, dtype=float), scan.pose)
+                goal_cost = self.obstacles.goal_cost(goal_world, scan.pose)
             if self.visited:
                 visited = world_to_map_xy(np.asarray(self.visited), scan.pose)
             self.visited.append(np.asarray(scan.pose[:2], dtype=float))
-        planner, robot = self.cfg.planner, self.cfg.robot
         if path_xy_map is not None and path_clear(local_map, path_xy_map, planner, robot):
             return MethodStep(local_map, None, t1 - t0, time.perf_counter() - t1, kept=True)
         plan = plan_path(
@@ -95,6 +108,7 @@ class GpRrtMethod:
             start_xy=(0.0, 0.0),
             seed=seed,
             visited_xy=visited,
+            goal_cost=goal_cost,
         )
         return MethodStep(local_map, plan, t1 - t0, time.perf_counter() - t1)
 

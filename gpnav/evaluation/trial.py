@@ -13,6 +13,10 @@ The loop, at the controller's rate (20 Hz):
    ``world_to_map_xy``; the waypoints come back with ``map_to_world_xy``. A failed plan keeps the
    old path (a look whose path is no longer clear drops it); with none left the robot backs up
    (``trial_recovery``) before it tries again.
+   Between these, a method that keeps scans between maps (gp-rrt's point memory) gets a scan
+   every ``memory_scan_distance_m`` (a spinning LiDAR scans at 10 Hz, so the blind disc's
+   ground is seen from 2-3 m before the robot is on it, not only from where the last map was
+   made); it makes no map and no plan.
 4. The waypoint follower (or the back-up) turns the estimate into (v, w); the physics advances
    one control period.
 
@@ -115,6 +119,7 @@ class _ClosedLoop:
         self.schedule = ScanSchedule(self.tc)
         self.backup = BackUp(self.tc)
         self.failed_in_row = 0
+        self.last_scan_xy: np.ndarray | None = None
         self.v_cmd = self.w_cmd = 0.0
 
     def run(self, start_xy: tuple[float, float]) -> TrialResult:
@@ -134,6 +139,8 @@ class _ClosedLoop:
                     self.now, self.est, self.follower, self._can_look, self.backup
                 ):
                     reason = self.look(self.sense())
+                elif self.memory_due():
+                    self.remember()
                 if reason is not None:
                     break
                 self.drive()
@@ -175,6 +182,13 @@ class _ClosedLoop:
     def sense(self) -> Scan:
         """A LiDAR scan at the true sensor pose, with the estimate's attitude and position."""
         self.schedule.scanned(self.now, self.est)
+        scan = self._cast(self.record.scan_count)
+        self.record.scan(scan)
+        return scan
+
+    def _cast(self, index: int) -> Scan:
+        """Cast the LiDAR at the true sensor pose; the scan carries the estimate's pose."""
+        self.last_scan_xy = self.est[:2].copy()
         t_sense = time.perf_counter()
         sensor_true = self.true_pose[:3] + self.rot @ self.mount
         points, _ = self.lidar.cast(self.surface, sensor_true, self.rot, self.rng["sensor"])
@@ -187,12 +201,26 @@ class _ClosedLoop:
             pitch=float(self.est[4]),
             yaw=float(self.est[5]),
             position=sensor_est,
-            index=self.record.scan_count,
+            index=index,
             source=f"trial seed {self.seed}",
         )
         self.record.stage["sensing"] += time.perf_counter() - t_sense
-        self.record.scan(scan)
         return scan
+
+    def memory_due(self) -> bool:
+        """``trial.memory_scan_distance_m`` driven since the last scan, with a method that keeps
+        scans between its maps (``remember``)."""
+        step = self.tc.memory_scan_distance_m
+        return (
+            step > 0
+            and self.last_scan_xy is not None
+            and hasattr(self.strategy, "remember")
+            and math.hypot(*(self.est[:2] - self.last_scan_xy)) >= step
+        )
+
+    def remember(self) -> None:
+        """A scan for the method's memory only: it makes no map and no plan."""
+        self.strategy.remember(self._cast(-1))
 
     def replan(self, scan: Scan) -> str | None:
         """The method's map and plan from ``scan``; a new path for the follower, or on failure

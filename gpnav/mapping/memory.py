@@ -80,6 +80,15 @@ class PointMemory:
         mask[rc[:, 0], rc[:, 1]] = True
         return mask
 
+    def add(self, points: np.ndarray, pose: np.ndarray) -> None:
+        """Remember the levelled points (n, 3) of a scan at ``pose`` that made no map."""
+        if self._frames.maxlen == 0:
+            return
+        rotation = yaw_rotation(float(pose[5]))
+        position = np.asarray(pose[:3], dtype=np.float64)
+        self._frames.append(points @ rotation.T + position)
+        self._origins.append(position[:2].copy())
+
     def merge(self, points: np.ndarray, pose: np.ndarray, geometry: GridGeometry) -> np.ndarray:
         """Levelled points (n, 3) of the current scan plus remembered points in its empty cells.
 

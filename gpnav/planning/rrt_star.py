@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,6 +100,7 @@ def plan_path(
     start_xy: tuple[float, float] = (0.0, 0.0),
     seed: int | None = None,
     visited_xy: np.ndarray | None = None,
+    goal_cost: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> PlanResult:
     """Plan from ``start_xy`` towards ``goal_xy`` (both map frame, m) on ``local_map``.
 
@@ -152,6 +154,11 @@ def plan_path(
         status, path = STATUS_GOAL, tree.path_to(goal_parent)
         if np.hypot(*(path[-1] - goal)) > 1e-9 or len(path) == 1:
             path = np.vstack([path, goal])
+    elif frontier_idx.size and planner.subgoal_rule == "cost_to_go":
+        xy = nodes[frontier_idx, :2]
+        remaining = goal_cost(xy) if goal_cost is not None else np.hypot(*(xy - goal).T)
+        best = frontier_idx[int(np.argmin(tree.cost[frontier_idx] + remaining))]
+        status, path, subgoal = STATUS_SUBGOAL, tree.path_to(int(best)), nodes[best].copy()
     elif frontier_idx.size:
         best = frontier_idx[
             select_subgoal(

@@ -72,9 +72,29 @@ def test_goal_hangs_from_the_cheapest_node_within_tolerance(robot) -> None:
     assert result.cost == pytest.approx(best, rel=1e-9)
 
 
+def test_goal_outside_the_map_gives_the_subgoal_of_least_cost_to_go(robot) -> None:
+    tau = np.zeros((50, 50))
+    tau[20:30, 35:40] = 1.0  # something to walk around
+    goal = np.array([14.0, 6.0])
+    planner = PlannerConfig(subgoal_rule="cost_to_go")
+    result = plan_path(make_map(tau), tuple(goal), planner, robot, seed=1)
+    assert result.status == STATUS_SUBGOAL
+    nodes, parents = result.nodes[:, :2], result.parents
+    cost = np.full(len(nodes), np.nan)
+    cost[0] = 0.0
+    while np.isnan(cost).any():  # rewiring may give a node a parent added after it
+        ready = np.isnan(cost) & ~np.isnan(cost[parents])
+        cost[ready] = cost[parents[ready]] + np.hypot(*(nodes[ready] - nodes[parents[ready]]).T)
+    frontier = np.flatnonzero(
+        np.isin(nodes.view([("", float)] * 2), result.frontier_nodes[:, :2].view([("", float)] * 2))
+    )
+    to_go = cost[frontier] + np.hypot(*(goal - nodes[frontier]).T)
+    np.testing.assert_allclose(result.subgoal[:2], nodes[frontier[np.argmin(to_go)]])
+
+
 @pytest.mark.parametrize("rule", ["circle", "square"])
 def test_goal_outside_the_map_gives_the_papers_subgoal(rule: str, robot) -> None:
-    planner = PlannerConfig(frontier_rule=rule)
+    planner = PlannerConfig(frontier_rule=rule, subgoal_rule="paper")
     tau = np.zeros((50, 50))
     tau[20:30, 35:40] = 1.0  # something to walk around
     m = make_map(tau)
