@@ -21,7 +21,7 @@ RobotName = Literal["husky", "jackal"]
 CellStatistic = Literal["mean", "max"]
 LocalizationMode = Literal["gt", "noisy"]
 FrontierRule = Literal["circle", "square"]
-SubgoalRule = Literal["paper", "cost_to_go"]
+SubgoalRule = Literal["cost_to_go", "paper"]
 
 
 @dataclass
@@ -54,7 +54,7 @@ class PreprocessConfig:
     """Fill the cells the current scan leaves empty (the blind disc around the robot, shadows)
     with the levelled points of the last N scans, moved by their poses (gpnav.mapping.memory): the
     maps' scans, and in a trial the scans between them (trial.memory_scan_distance_m); 0 off.
-    More (5, 12) hold older points that let the robot circle env B's horseshoe."""
+    More (5, 12) hold older points that let the robot circle env B's horseshoe (docs/paths.md)."""
     negative_obstacles: bool = True
     """Negative obstacles (gpnav.traversability.negative_obstacles): every ray bounds the ground
     it passed over; a beam without a return (found from the LiDAR's ring pattern) went at least
@@ -67,6 +67,11 @@ class PreprocessConfig:
     from every observed cell is unseen ground (a ditch can hide in it), untraversable with the
     unobserved cells within this of it and a cell around; not remembered; 0 off. At 0.4 the
     detours grow longer; at 0.6 a 1.2 m ditch slips through."""
+    unseen_reach: bool = True
+    """Not in the paper: unseen ground that joins a drop (the part of a ditch the blind disc
+    hides) keeps a robot as far off as the drop does (half its diagonal and a cell); other
+    unseen ground, and all of it when false, a cell. Without it, sub-goals by cost to go lead a
+    robot along a ditch's hidden end until a wheel drops in (docs/paths.md)."""
 
 
 @dataclass
@@ -248,13 +253,13 @@ class PlannerConfig:
     """Circle rule: width of the band of frontier nodes inside the circle."""
     frontier_min_x_m: float = number(-0.25, Limit(-1e3, 1e3))
     """Circle rule: frontier nodes lie ahead of this x (robot frame)."""
-    subgoal_rule: SubgoalRule = "paper"
+    subgoal_rule: SubgoalRule = "cost_to_go"
     """Sub-goal among the frontier nodes. paper: g* = argmin alpha_distance D + alpha_edge E
-    (Sec. III-D). cost_to_go (not in the paper): the least tree cost to the node plus its
-    remaining distance to the goal, around the obstacles the robot has mapped on the way
-    (gpnav.planning.cost_to_go). It drives env B's tasks and the held-out crossings shorter,
-    but hugs what it goes round: a robot clipped a ditch's end that the map's blind disc did not
-    show (docs/paths.md), so it is not the default."""
+    (Sec. III-D), whose E term turns a sub-goal up to 25 deg off a clear way to the goal.
+    cost_to_go (not in the paper): the least tree cost to the node plus its remaining distance
+    to the goal, round the blocked ground the robot has mapped on the way
+    (gpnav.planning.cost_to_go); with preprocess.unseen_reach and trial.memory_scan_distance_m
+    (docs/paths.md)."""
     alpha_distance: float = number(0.8, nonneg(1e3))
     """Sub-goal weight of the distance to the goal (D)."""
     alpha_edge: float = number(0.2, nonneg(1e3))
@@ -341,13 +346,13 @@ class TrialConfig:
     0.6 m mount height) and preprocess.max_range_m (5 m): looks spaced wider leave ground, a
     pit's rim say, never mapped before the robot is on it. 0 disables (only the methods with a
     look, gp-rrt, look between plans)."""
-    memory_scan_distance_m: float = number(0.0, nonneg(1e3))
+    memory_scan_distance_m: float = number(0.5, nonneg(1e3))
     """Not in the paper: between maps, a scan every this many metres driven for the point
     memory only (preprocess.memory_scans; no map, no plan), as a spinning LiDAR scans all the
-    time: the ground a map's blind disc holds is then seen from 2-3 m, between dense rings,
-    not only from where the last map was made, between rings up to 1 m apart that leave unseen
-    ground (preprocess.unseen_gap_m) to drive round. 0 (off): at 0.5 env B's paths are shorter,
-    but a robot clipped the end of a ditch its remembered points had filled (docs/paths.md)."""
+    time: the ground a map's blind disc holds is then seen from 2-3 m, between dense rings, not
+    only from where the last map was made, between rings up to 1 m apart that leave unseen
+    ground (preprocess.unseen_gap_m) to drive round. 0: only the maps' scans (shorter trials in
+    wall time, longer paths; docs/paths.md)."""
     recovery_reverse_s: float = number(2.0, nonneg(3600.0))
     """After a failed plan, back up this long before retrying."""
     recovery_speed_mps: float = number(0.3, nonneg(100.0))

@@ -335,6 +335,13 @@ def unseen(frame: Frame) -> None:
     frame["unseen"] = unseen
 
 
+def _widen(mask: np.ndarray, reach_m: float, geometry) -> np.ndarray:
+    """``mask`` widened by ``reach_m`` and a cell (a disc)."""
+    radius = int(np.ceil((reach_m + geometry.resolution_m) / geometry.resolution_m))
+    ry, rx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
+    return ndimage.binary_dilation(mask, structure=rx * rx + ry * ry <= radius * radius)
+
+
 @stage(reads=("drop", "unseen"), writes=("reach",), timing="traversability")
 def reach(frame: Frame) -> None:
     """Widens the drops by the robot's reach and unseen ground by a cell.
@@ -343,10 +350,13 @@ def reach(frame: Frame) -> None:
     robot, geometry, drop, unseen = frame.cfg.robot, frame.geometry, frame["drop"], frame["unseen"]
     reach = drop
     if drop.any():  # a robot within half its diagonal (and a cell) of the edge has a wheel over
-        reach_m = 0.5 * np.hypot(robot.length_m, robot.width_m) + geometry.resolution_m
-        radius = int(np.ceil(reach_m / geometry.resolution_m))
-        ry, rx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
-        reach = ndimage.binary_dilation(drop, structure=rx * rx + ry * ry <= radius * radius)
+        reach = _widen(drop, 0.5 * np.hypot(robot.length_m, robot.width_m), geometry)
+    if unseen.any() and frame.cfg.preprocess.unseen_reach and drop.any():
+        # unseen ground that joins a drop is taken for the drop's continuation
+        labels, _ = ndimage.label(ndimage.binary_dilation(unseen | drop), np.ones((3, 3), bool))
+        joined = np.isin(labels, np.unique(labels[drop])) & unseen
+        if joined.any():
+            reach = reach | _widen(joined, 0.5 * np.hypot(robot.length_m, robot.width_m), geometry)
     if unseen.any():  # no edge, so not a robot's reach: a cell more, for the body beyond the
         # planner's footprint check (a wider margin would leave a robot no room in its own disc)
         reach = reach | ndimage.binary_dilation(unseen, structure=np.ones((3, 3), dtype=bool))

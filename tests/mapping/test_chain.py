@@ -76,6 +76,28 @@ def test_a_stage_runs_alone_on_the_layers_it_reads() -> None:
     assert not frame["reach"][centre > reach_m + CFG.grid.resolution_m].any()
 
 
+def test_unseen_ground_that_joins_a_drop_keeps_the_robot_as_far_off_as_the_drop() -> None:
+    # A ditch seen at one end (a drop) runs on into the blind disc as unseen ground; an unseen
+    # blob apart from it is a blind spot on ground seen all round, and gets a cell.
+    frame = _frame()
+    shape = frame.geometry.shape
+    drop, unseen = np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
+    drop[10:14, 20:24] = True
+    unseen[14:22, 20:24] = True  # the ditch's hidden part, touching the drop
+    unseen[35:37, 35:37] = True  # a blind spot of its own
+    frame["drop"], frame["unseen"] = drop, unseen
+    stages.reach(frame)
+    res = CFG.grid.resolution_m
+    reach_m = 0.5 * np.hypot(CFG.robot.length_m, CFG.robot.width_m)
+    below = int(np.floor(reach_m / res))
+    assert frame["reach"][21 + below, 22]  # the hidden end of the ditch widened as the drop
+    assert frame["reach"][37, 36] and not frame["reach"][38 + 1, 36]  # the blind spot: a cell
+    plain = _frame(merge(CFG, {"preprocess": {"unseen_reach": False}}))
+    plain["drop"], plain["unseen"] = drop, unseen
+    stages.reach(plain)
+    assert not plain["reach"][21 + below, 22]  # without: a cell round all unseen ground
+
+
 def test_a_stage_swapped_changes_only_what_follows_from_it(make_scan) -> None:
     cfg = merge(CFG, {"sgp": {"standing_start": False}})
     scan = make_scan(sample_terrain(), 1.0, 2.0, 0.3, 0.05, -0.08)
