@@ -21,7 +21,7 @@ RobotName = Literal["husky", "jackal"]
 CellStatistic = Literal["mean", "max"]
 LocalizationMode = Literal["gt", "noisy"]
 FrontierRule = Literal["circle", "square"]
-SubgoalRule = Literal["cost_to_go", "paper"]
+SubgoalRule = Literal["paper", "cost_to_go"]
 
 
 @dataclass
@@ -67,11 +67,11 @@ class PreprocessConfig:
     from every observed cell is unseen ground (a ditch can hide in it), untraversable with the
     unobserved cells within this of it and a cell around; not remembered; 0 off. At 0.4 the
     detours grow longer; at 0.6 a 1.2 m ditch slips through."""
-    unseen_reach: bool = True
+    unseen_reach: bool = False
     """Not in the paper: unseen ground that joins a drop (the part of a ditch the blind disc
     hides) keeps a robot as far off as the drop does (half its diagonal and a cell); other
-    unseen ground, and all of it when false, a cell. Without it, sub-goals by cost to go lead a
-    robot along a ditch's hidden end until a wheel drops in (docs/paths.md)."""
+    unseen ground, and all of it when false, a cell. With planner.subgoal_rule cost_to_go,
+    without it a robot follows a ditch's hidden end until a wheel drops in (docs/paths.md)."""
 
 
 @dataclass
@@ -253,13 +253,14 @@ class PlannerConfig:
     """Circle rule: width of the band of frontier nodes inside the circle."""
     frontier_min_x_m: float = number(-0.25, Limit(-1e3, 1e3))
     """Circle rule: frontier nodes lie ahead of this x (robot frame)."""
-    subgoal_rule: SubgoalRule = "cost_to_go"
+    subgoal_rule: SubgoalRule = "paper"
     """Sub-goal among the frontier nodes. paper: g* = argmin alpha_distance D + alpha_edge E
     (Sec. III-D), whose E term turns a sub-goal up to 25 deg off a clear way to the goal.
     cost_to_go (not in the paper): the least tree cost to the node plus its remaining distance
     to the goal, round the blocked ground the robot has mapped on the way
-    (gpnav.planning.cost_to_go); with preprocess.unseen_reach and trial.memory_scan_distance_m
-    (docs/paths.md)."""
+    (gpnav.planning.cost_to_go). With preprocess.unseen_reach and trial.memory_scan_distance_m
+    0.5 it drives shorter, but it leads a robot straight past a pit whose near rim the first
+    scan's blind disc hides (docs/paths.md), so it is not the default."""
     alpha_distance: float = number(0.8, nonneg(1e3))
     """Sub-goal weight of the distance to the goal (D)."""
     alpha_edge: float = number(0.2, nonneg(1e3))
@@ -346,13 +347,12 @@ class TrialConfig:
     0.6 m mount height) and preprocess.max_range_m (5 m): looks spaced wider leave ground, a
     pit's rim say, never mapped before the robot is on it. 0 disables (only the methods with a
     look, gp-rrt, look between plans)."""
-    memory_scan_distance_m: float = number(0.5, nonneg(1e3))
+    memory_scan_distance_m: float = number(0.0, nonneg(1e3))
     """Not in the paper: between maps, a scan every this many metres driven for the point
     memory only (preprocess.memory_scans; no map, no plan), as a spinning LiDAR scans all the
     time: the ground a map's blind disc holds is then seen from 2-3 m, between dense rings, not
     only from where the last map was made, between rings up to 1 m apart that leave unseen
-    ground (preprocess.unseen_gap_m) to drive round. 0: only the maps' scans (shorter trials in
-    wall time, longer paths; docs/paths.md)."""
+    ground (preprocess.unseen_gap_m) to drive round. 0: off (docs/paths.md has what 0.5 does)."""
     recovery_reverse_s: float = number(2.0, nonneg(3600.0))
     """After a failed plan, back up this long before retrying."""
     recovery_speed_mps: float = number(0.3, nonneg(100.0))

@@ -79,7 +79,7 @@ def test_a_stage_runs_alone_on_the_layers_it_reads() -> None:
 def test_unseen_ground_that_joins_a_drop_keeps_the_robot_as_far_off_as_the_drop() -> None:
     # A ditch seen at one end (a drop) runs on into the blind disc as unseen ground; an unseen
     # blob apart from it is a blind spot on ground seen all round, and gets a cell.
-    frame = _frame()
+    frame = _frame(merge(CFG, {"preprocess": {"unseen_reach": True}}))
     shape = frame.geometry.shape
     drop, unseen = np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
     drop[10:14, 20:24] = True
@@ -92,7 +92,7 @@ def test_unseen_ground_that_joins_a_drop_keeps_the_robot_as_far_off_as_the_drop(
     below = int(np.floor(reach_m / res))
     assert frame["reach"][21 + below, 22]  # the hidden end of the ditch widened as the drop
     assert frame["reach"][37, 36] and not frame["reach"][38 + 1, 36]  # the blind spot: a cell
-    plain = _frame(merge(CFG, {"preprocess": {"unseen_reach": False}}))
+    plain = _frame()
     plain["drop"], plain["unseen"] = drop, unseen
     stages.reach(plain)
     assert not plain["reach"][21 + below, 22]  # without: a cell round all unseen ground
