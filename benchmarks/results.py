@@ -30,6 +30,7 @@ ORDER = (
     "table1",
     "bench_pits",
     "bench_efficiency",
+    "diagnose_paths",
     "bench_ingest",
     "bench_export",
     "fuzz_inputs",
