@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ProcessPoolExecutor
+from functools import cache
 from pathlib import Path
 
 import common
@@ -69,19 +70,28 @@ def _first_block(local_map, goal_map, cfg, safety, pose) -> str:
     return "features"
 
 
-def _trial(job: tuple[str, int, str]) -> dict:
-    from gpnav.evaluation import methods
-    from gpnav.evaluation.oracle import oracle_path, safety_map
+@cache
+def _scenario(name: str, config: str):
+    """A task's terrain, configuration, true safety map and oracle length (m), once a process."""
+    from gpnav.evaluation.oracle import safe_path, safety_map
     from gpnav.evaluation.scenario import preset_config
-    from gpnav.evaluation.trial import run_trial
     from gpnav.simulation.environments import environment, task
 
-    common.limit_threads(1)
-    name, seed, config = job
     spec = task(name)
     terrain = environment(spec.env)
     cfg = preset_config(spec.env, Path(config) if config else None, None)
     safety = safety_map(terrain, cfg.robot)
+    oracle = safe_path(safety, terrain, spec.start_xy, spec.goal_xy)
+    return spec, terrain, cfg, safety, float(oracle.length_m) if oracle is not None else math.nan
+
+
+def _trial(job: tuple[str, int, str]) -> dict:
+    from gpnav.evaluation import methods
+    from gpnav.evaluation.trial import run_trial
+
+    common.limit_threads(1)
+    name, seed, config = job
+    spec, terrain, cfg, safety, oracle_m = _scenario(name, config)
     causes: list[str] = []
 
     class Diagnosed(methods.GpRrtMethod):
@@ -102,14 +112,13 @@ def _trial(job: tuple[str, int, str]) -> dict:
     xs, ys = x[::every], y[::every]
     moved = np.hypot(np.diff(xs), np.diff(ys))
     turning_back = float(moved[np.diff(to_goal) > 0].sum())
-    oracle = oracle_path(terrain, spec.start_xy, spec.goal_xy, cfg.robot)
     row = result.row
     return {
         "task": name,
         "seed": seed,
         "end": row["end_reason"],
         "path_m": float(row["path_length"]),
-        "oracle_m": float(oracle.length_m) if oracle is not None else math.nan,
+        "oracle_m": oracle_m,
         "backwards_m": backwards,
         "turning_back_m": turning_back,
         "plans": int(row["plans"]),

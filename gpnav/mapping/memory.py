@@ -81,7 +81,8 @@ class PointMemory:
         return mask
 
     def add(self, points: np.ndarray, pose: np.ndarray) -> None:
-        """Remember the levelled points (n, 3) of a scan at ``pose`` that made no map."""
+        """Remember the levelled points (n, 3) of a scan at ``pose`` (``merge`` does, after using
+        the memory; a scan that makes no map is only remembered)."""
         if self._frames.maxlen == 0:
             return
         rotation = yaw_rotation(float(pose[5]))
@@ -110,6 +111,5 @@ class PointMemory:
             rc = geometry.world_to_cell(past[:, :2])
             fill = past[~seen[rc[:, 0], rc[:, 1]]]
             merged = np.concatenate([points, fill]) if len(fill) else points
-        self._frames.append(points @ rotation.T + position)
-        self._origins.append(position[:2].copy())
+        self.add(points, pose)
         return merged

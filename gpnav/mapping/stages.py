@@ -348,15 +348,15 @@ def reach(frame: Frame) -> None:
 
     A robot within half its diagonal (and a cell) of a drop has a wheel over it."""
     robot, geometry, drop, unseen = frame.cfg.robot, frame.geometry, frame["drop"], frame["unseen"]
-    reach = drop
+    reach, half_diagonal_m = drop, 0.5 * np.hypot(robot.length_m, robot.width_m)
     if drop.any():  # a robot within half its diagonal (and a cell) of the edge has a wheel over
-        reach = _widen(drop, 0.5 * np.hypot(robot.length_m, robot.width_m), geometry)
+        reach = _widen(drop, half_diagonal_m, geometry)
     if unseen.any() and frame.cfg.preprocess.unseen_reach and drop.any():
         # unseen ground that joins a drop is taken for the drop's continuation
         labels, _ = ndimage.label(ndimage.binary_dilation(unseen | drop), np.ones((3, 3), bool))
         joined = np.isin(labels, np.unique(labels[drop])) & unseen
         if joined.any():
-            reach = reach | _widen(joined, 0.5 * np.hypot(robot.length_m, robot.width_m), geometry)
+            reach = reach | _widen(joined, half_diagonal_m, geometry)
     if unseen.any():  # no edge, so not a robot's reach: a cell more, for the body beyond the
         # planner's footprint check (a wider margin would leave a robot no room in its own disc)
         reach = reach | ndimage.binary_dilation(unseen, structure=np.ones((3, 3), dtype=bool))

@@ -27,11 +27,10 @@ from collections.abc import Callable
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse.csgraph import dijkstra
 
 from gpnav.grid import GridGeometry, map_to_world_xy
 from gpnav.mapping.local_map import LocalMap
-from gpnav.planning.gridsearch import grid_graph
+from gpnav.planning.gridsearch import SearchTree
 
 
 def _layer(local_map: LocalMap, name: str) -> np.ndarray:
@@ -117,11 +116,9 @@ class ObstacleMemory:
         if self.inflate_cells:
             k = 2 * self.inflate_cells + 1
             blocked = ndimage.binary_dilation(blocked, structure=np.ones((k, k), dtype=bool))
-        goal_cell = self._flat(goal[None])[0]
         free = ~blocked
-        free.ravel()[goal_cell] = True
-        graph = grid_graph(free, self.resolution_m)
-        around = dijkstra(graph, directed=False, indices=goal_cell).reshape(free.shape)
+        free.ravel()[self._flat(goal[None])[0]] = True
+        around = SearchTree(free, self.geometry, tuple(goal)).dist
         step = self.resolution_m / 2
 
         def cost(xy_map: np.ndarray) -> np.ndarray:
@@ -130,7 +127,7 @@ class ObstacleMemory:
             samples = np.linspace(0.0, 1.0, int(np.ceil(straight.max() / step)) + 2)
             line = world[:, None] + (goal - world)[:, None] * samples[None, :, None]
             crossed = blocked.ravel()[self._flat(line.reshape(-1, 2))].reshape(line.shape[:2])
-            detour = around.ravel()[self._flat(world)]
+            detour = around[self._flat(world)]
             out = np.where(crossed[:, 1:-1].any(axis=1), detour, straight)
             return out if np.isfinite(out).any() else straight
 

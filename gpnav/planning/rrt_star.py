@@ -154,15 +154,14 @@ def plan_path(
         status, path = STATUS_GOAL, tree.path_to(goal_parent)
         if np.hypot(*(path[-1] - goal)) > 1e-9 or len(path) == 1:
             path = np.vstack([path, goal])
-    elif frontier_idx.size and planner.subgoal_rule == "cost_to_go":
-        xy = nodes[frontier_idx, :2]
-        remaining = goal_cost(xy) if goal_cost is not None else np.hypot(*(xy - goal).T)
-        best = frontier_idx[int(np.argmin(tree.cost[frontier_idx] + remaining))]
-        status, path, subgoal = STATUS_SUBGOAL, tree.path_to(int(best)), nodes[best].copy()
     elif frontier_idx.size:
-        best = frontier_idx[
-            select_subgoal(
-                nodes[frontier_idx, :2],
+        xy = nodes[frontier_idx, :2]
+        if planner.subgoal_rule == "cost_to_go":
+            remaining = goal_cost(xy) if goal_cost is not None else np.hypot(*(xy - goal).T)
+            choice = int(np.argmin(tree.cost[frontier_idx] + remaining))
+        else:
+            choice = select_subgoal(
+                xy,
                 goal,
                 rule.centre,
                 rule.radius_m,
@@ -172,8 +171,8 @@ def plan_path(
                 planner.alpha_visited,
                 planner.visited_radius_m,
             )
-        ]
-        status, path, subgoal = STATUS_SUBGOAL, tree.path_to(int(best)), nodes[best].copy()
+        best = int(frontier_idx[choice])
+        status, path, subgoal = STATUS_SUBGOAL, tree.path_to(best), nodes[best].copy()
 
     cost, max_tau = math.inf, math.nan
     waypoints = np.zeros((0, 3))
