@@ -1,6 +1,6 @@
 """Real-time factor of closed-loop trials on one core, overall and per stage, before and after.
 
-    python benchmarks/bench_trial.py [--task T3] [--seeds 3] [--timeout S] [--baseline REF]
+    python benchmarks/bench_trial.py [--task T3[,T4]] [--seeds 3] [--timeout S] [--baseline REF]
 
 Variants, run side by side (for each seed, each variant in turn, each in its own process with one
 torch thread and ``OMP_NUM_THREADS=1``):
@@ -18,7 +18,8 @@ Each process first runs a 2 s warm-up trial (imports, the terrain, and for ``def
 heightfield), then the timed trial. Printed per variant: the median over seeds of simulated
 seconds, wall seconds, real-time factor (simulated over wall), CPU seconds of the process and the
 real-time factor over them (what one core gives when other processes share it), each stage's
-wall seconds (physics includes building the world; sensing is the ray casting) and end reasons.
+wall seconds (physics includes building the world; sensing is the ray casting), everything but
+physics (wall minus physics) over physics, the median map step and end reasons; a table per task.
 """
 
 from __future__ import annotations
@@ -82,10 +83,10 @@ def _extract(ref: str, into: Path) -> Path:
     return into
 
 
-def _run(code_root: Path, args: argparse.Namespace, seed: int, variant: str) -> dict:
+def _run(code_root: Path, args: argparse.Namespace, task: str, seed: int, variant: str) -> dict:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(code_root)}
     out = subprocess.run(
-        [sys.executable, "-c", WORKER, args.task, str(seed), str(args.timeout or 0), variant],
+        [sys.executable, "-c", WORKER, task, str(seed), str(args.timeout or 0), variant],
         cwd=code_root,
         env=env,
         capture_output=True,
@@ -112,46 +113,70 @@ def main() -> None:
         variants += [("old-settings", ROOT), ("default", ROOT)]
         if args.implicit:
             variants.append(("implicit", ROOT))
-        results: dict[str, list[dict]] = {v: [] for v, _ in variants}
-        for seed in range(args.seeds):
-            for variant, code in variants:
-                results[variant].append(_run(code, args, seed, variant))
-                r = results[variant][-1]
-                print(
-                    f"  seed {seed} {variant:12s} sim {r['time_s']:6.1f} s wall "
-                    f"{r['wall_time_s']:6.2f} s RTF {r['real_time_factor']:5.2f} "
-                    f"cpu {r['cpu_time_s']:6.2f} s RTF(cpu) {r['time_s'] / r['cpu_time_s']:5.2f} "
-                    f"{r['end_reason']}",
-                    flush=True,
+        tasks = [t.strip() for t in args.task.split(",") if t.strip()]
+        results = {(t, v): [] for t in tasks for v, _ in variants}
+        for task in tasks:
+            for seed in range(args.seeds):
+                for variant, code in variants:
+                    results[task, variant].append(_run(code, args, task, seed, variant))
+                    r = results[task, variant][-1]
+                    print(
+                        f"  {task} seed {seed} {variant:12s} sim {r['time_s']:6.1f} s wall "
+                        f"{r['wall_time_s']:6.2f} s RTF {r['real_time_factor']:5.2f} "
+                        f"cpu {r['cpu_time_s']:6.2f} s "
+                        f"RTF(cpu) {r['time_s'] / r['cpu_time_s']:5.2f} {r['end_reason']}",
+                        flush=True,
+                    )
+    for task in tasks:
+        rows = []
+        for variant, _ in variants:
+            rows_of = results[task, variant]
+
+            def med(key: str, rows: list[dict] = rows_of) -> float:
+                return statistics.median(float(r[key]) for r in rows)
+
+            def ratio(r: dict) -> float:  # everything but physics over physics
+                return (float(r["wall_time_s"]) - float(r["physics_time_s"])) / float(
+                    r["physics_time_s"]
                 )
-    rows = []
-    for variant, rows_of in results.items():
 
-        def med(key: str, rows: list[dict] = rows_of) -> float:
-            return statistics.median(float(r[key]) for r in rows)
-
-        stages = []
-        for _, key in STAGES:
-            share = statistics.median(float(r[key]) / float(r["wall_time_s"]) for r in rows_of)
-            stages.append(f"{med(key):.2f} ({share * 100:.0f}%)")
-        rtf_cpu = statistics.median(float(r["time_s"]) / float(r["cpu_time_s"]) for r in rows_of)
-        rows.append(
+            stages = []
+            for _, key in STAGES:
+                share = statistics.median(float(r[key]) / float(r["wall_time_s"]) for r in rows_of)
+                stages.append(f"{med(key):.2f} ({share * 100:.0f}%)")
+            rtf_cpu = statistics.median(
+                float(r["time_s"]) / float(r["cpu_time_s"]) for r in rows_of
+            )
+            rows.append(
+                [
+                    variant,
+                    round(med("time_s"), 1),
+                    round(med("wall_time_s"), 2),
+                    round(med("real_time_factor"), 2),
+                    round(med("cpu_time_s"), 2),
+                    round(rtf_cpu, 2),
+                    *stages,
+                    round(statistics.median(ratio(r) for r in rows_of), 2),
+                    round(med("map_time_median_s") * 1e3, 1),
+                    ", ".join(r["end_reason"] for r in rows_of),
+                ]
+            )
+        record.table(
+            f"task {task}, {args.seeds} seeds, medians; stage seconds (share of wall)",
             [
-                variant,
-                round(med("time_s"), 1),
-                round(med("wall_time_s"), 2),
-                round(med("real_time_factor"), 2),
-                round(med("cpu_time_s"), 2),
-                round(rtf_cpu, 2),
-                *stages,
-                ", ".join(r["end_reason"] for r in rows_of),
-            ]
+                "variant",
+                "sim s",
+                "wall s",
+                "RTF",
+                "cpu s",
+                "RTF cpu",
+                *(n for n, _ in STAGES),
+                "not physics / physics",
+                "map step ms",
+                "ends",
+            ],
+            rows,
         )
-    record.table(
-        f"task {args.task}, {args.seeds} seeds, medians; stage seconds (share of wall)",
-        ["variant", "sim s", "wall s", "RTF", "cpu s", "RTF cpu", *(n for n, _ in STAGES), "ends"],
-        rows,
-    )
     record.write()
 
 

@@ -111,6 +111,11 @@ class SGPConfig:
     """Convergence: the next step's predicted gain, once the last step's gain matched its
     prediction, per point (nats: 0.004 % of a bound of ~2.5 nats; bench_map.py
     --convergence)."""
+    warm_tolerance_change: float = number(3e-3, nonneg(1e3))
+    """Convergence of a warm fit: the next step's predicted gain per point (nats, of a bound of
+    about 2.5-4 nats a point) by the last frame's curvature, from the first step; the last
+    values stand with their posterior when the new points move the optimum less. Chosen by the
+    map's accuracy and time (bench_map.py --accuracy, docs/speed.md)."""
     initial_lengthscale_m: float = number(1.0, positive(1e3))
     """Lengthscale of a cold start."""
     min_noise_m2: float = number(1e-6, positive(1.0))

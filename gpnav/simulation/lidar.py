@@ -112,6 +112,7 @@ class Lidar:
         idx, k_lo, k_hi = idx[order], k_lo[order], k_hi[order]
         hit_t = np.full(len(world_dirs), np.nan)
         height = _height_function(terrain)
+        found, brackets = [], []
         for start in range(0, len(idx), chunk):
             sel = slice(start, start + chunk)
             rays = idx[sel]
@@ -126,17 +127,20 @@ class Lidar:
                 below &= terrain.inside(px, py)
             k = c0 + np.argmax(below, axis=1)
             rows = np.flatnonzero(below.any(axis=1) & (k > 0))
-            if rows.size == 0:
-                continue
-            lo, hi = t[k[rows] - 1].copy(), t[k[rows]].copy()
-            dd = d[rows]
-            for _ in range(BISECTION_STEPS):
-                mid = 0.5 * (lo + hi)
-                q = origin + dd * mid[:, None]
-                under = q[:, 2] <= height(q[:, 0], q[:, 1])
-                hi = np.where(under, mid, hi)
-                lo = np.where(under, lo, mid)
-            hit_t[rays[rows]] = 0.5 * (lo + hi)
+            found.append(rays[rows])
+            brackets.append(k[rows])
+        # the first crossings of all rays at once, refined by bisection
+        rays = np.concatenate(found) if found else np.zeros(0, dtype=np.int64)
+        k = np.concatenate(brackets) if brackets else np.zeros(0, dtype=np.int64)
+        lo, hi = t[k - 1], t[k]
+        dd = world_dirs[rays]
+        for _ in range(BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            q = origin + dd * mid[:, None]
+            under = q[:, 2] <= height(q[:, 0], q[:, 1])
+            hi = np.where(under, mid, hi)
+            lo = np.where(under, lo, mid)
+        hit_t[rays] = 0.5 * (lo + hi)
         ok = np.isfinite(hit_t)
         r = hit_t[ok]
         if self.config.range_noise_m > 0:
@@ -163,6 +167,31 @@ class Lidar:
 
 SECTOR_BINS = 180  # azimuth sectors of _sector_windows (2 deg each)
 RING_M = 0.5  # width of its rings of horizontal distance
+BLOCK_CELLS = 4  # raster cells along a side of a block of _HeightBlocks
+
+
+class _HeightBlocks:
+    """The highest and lowest raster height of each block of ``BLOCK_CELLS`` x ``BLOCK_CELLS``
+    cells (the blocks at the far border are partial), made once per raster."""
+
+    def __init__(self, terrain: Terrain) -> None:
+        g = terrain.geometry
+        h, w = g.shape
+        rows, cols = -(-h // BLOCK_CELLS), -(-w // BLOCK_CELLS)
+        padded = np.full((rows * BLOCK_CELLS, cols * BLOCK_CELLS), np.nan)
+        padded[:h, :w] = terrain.heights
+        tiles = padded.reshape(rows, BLOCK_CELLS, cols, BLOCK_CELLS)
+        self.zmax = np.nanmax(tiles, axis=(1, 3))
+        self.zmin = np.nanmin(tiles, axis=(1, 3))
+        side = BLOCK_CELLS * g.resolution_m
+        # a block's centre: the middle of its cells' centres (cell (r, c) is centred at
+        # origin + (c, r) * resolution)
+        centre = g.resolution_m * (BLOCK_CELLS - 1) / 2
+        self.x0, self.y0 = g.origin_xy[0] + centre, g.origin_xy[1] + centre
+        self.side_m = side
+        # a point's bilinear height uses cells within a cell diagonal of it; a block's cells
+        # lie within half its cell-centre diagonal of its centre
+        self.support_m = (BLOCK_CELLS - 1 + 2) / 2 * np.sqrt(2.0) * g.resolution_m * 1.01
 
 
 def _sector_windows(
@@ -170,30 +199,33 @@ def _sector_windows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per ray, a range interval (m) outside which it cannot first meet a raster terrain's
     bilinear surface: the heights that can lie under each (azimuth sector, distance ring) are
-    bounded by the cells whose bilinear support (a cell diagonal around their centre) reaches
-    into it. The ray may meet the ground from the first ring where its lowest point is under the
-    ring's highest cell, and surely has by the end of the first ring where it is under the
-    lowest one."""
-    g = terrain.geometry
-    res = g.resolution_m
-    lo = g.world_to_cell(origin[:2] - reach_m - 2 * res)
-    hi = g.world_to_cell(origin[:2] + reach_m + 2 * res)
-    r0, c0 = np.maximum(lo, 0)
-    r1, c1 = np.minimum(hi + 1, g.shape)
+    bounded by the blocks of cells (``_HeightBlocks``) whose bilinear support (a cell diagonal
+    around their cells) reaches into it. The ray may meet the ground from the first ring where
+    its lowest point is under the ring's highest block, and surely has by the end of the first
+    ring where it is under the lowest one."""
+    blocks = _blocks(terrain)
+    side = blocks.side_m
+    margin = reach_m + blocks.support_m
+    lo = np.floor((origin[:2] - margin - (blocks.x0, blocks.y0)) / side).astype(np.int64)
+    hi = np.ceil((origin[:2] + margin - (blocks.x0, blocks.y0)) / side).astype(np.int64)
+    r0, c0 = max(lo[1], 0), max(lo[0], 0)
+    r1, c1 = min(hi[1] + 1, blocks.zmax.shape[0]), min(hi[0] + 1, blocks.zmax.shape[1])
     n_rays = len(world_dirs)
     rings = int(np.ceil(reach_m / RING_M)) + 1
     if r1 <= r0 or c1 <= c0:
         return np.full(n_rays, np.inf), np.full(n_rays, -np.inf)
-    z = terrain.heights[r0:r1, c0:c1].ravel()
+    z_hi = blocks.zmax[r0:r1, c0:c1].ravel()
+    z_lo = blocks.zmin[r0:r1, c0:c1].ravel()
     cols, rows = np.meshgrid(np.arange(c0, c1), np.arange(r0, r1))
-    dx = (g.origin_xy[0] + cols.ravel() * res) - origin[0]
-    dy = (g.origin_xy[1] + rows.ravel() * res) - origin[1]
+    dx = (blocks.x0 + cols.ravel() * side) - origin[0]
+    dy = (blocks.y0 + rows.ravel() * side) - origin[1]
     rho = np.hypot(dx, dy)
-    support = res * np.sqrt(2.0) * 1.01  # a point's bilinear height uses cells this close
-    # Distance rings each cell's support touches.
+    support = blocks.support_m
+    # Distance rings each block's support touches.
     k0 = np.clip(np.floor((rho - support) / RING_M), 0, rings - 1).astype(np.int64)
     k1 = np.clip(np.floor((rho + support) / RING_M), 0, rings - 1).astype(np.int64)
-    # Sectors: the cell's azimuth +- the angle its support subtends (all of them near the sensor).
+    # Sectors: the block's azimuth +- the angle its support subtends (all of them near the
+    # sensor).
     width = 2 * np.pi / SECTOR_BINS
     az = np.arctan2(dy, dx)
     half = np.where(
@@ -204,15 +236,15 @@ def _sector_windows(
     span_b = np.minimum(b1 - b0 + 1, SECTOR_BINS)
     span_k = k1 - k0 + 1
     count = span_b * span_k
-    cell = np.repeat(np.arange(z.size), count)
-    offset = np.arange(cell.size) - np.repeat(np.cumsum(count) - count, count)
-    sector = (b0[cell] + offset // span_k[cell]) % SECTOR_BINS
-    ring = k0[cell] + offset % span_k[cell]
+    block = np.repeat(np.arange(z_hi.size), count)
+    offset = np.arange(block.size) - np.repeat(np.cumsum(count) - count, count)
+    sector = (b0[block] + offset // span_k[block]) % SECTOR_BINS
+    ring = k0[block] + offset % span_k[block]
     flat = sector * rings + ring
     zmax = np.full(SECTOR_BINS * rings, -np.inf)
     zmin = np.full(SECTOR_BINS * rings, np.inf)
-    np.maximum.at(zmax, flat, z[cell])
-    np.minimum.at(zmin, flat, z[cell])
+    np.maximum.at(zmax, flat, z_hi[block])
+    np.minimum.at(zmin, flat, z_lo[block])
     zmax, zmin = zmax.reshape(SECTOR_BINS, rings), zmin.reshape(SECTOR_BINS, rings)
     # Each ray's height at the ring borders (horizontal distance k * RING_M).
     horizontal = np.hypot(world_dirs[:, 0], world_dirs[:, 1])
@@ -294,3 +326,16 @@ def _height_function(terrain: Terrain) -> Callable[[np.ndarray, np.ndarray], np.
 
 
 _LAST_RASTER: list[tuple[np.ndarray, GridGeometry, _Raster]] = []
+
+
+def _blocks(terrain: Terrain) -> _HeightBlocks:
+    """The ``_HeightBlocks`` of a raster terrain, kept for the next scan of the same heights."""
+    key = (terrain.heights, terrain.geometry)
+    if _LAST_BLOCKS and _LAST_BLOCKS[0][0] is key[0] and _LAST_BLOCKS[0][1] == key[1]:
+        return _LAST_BLOCKS[0][2]
+    blocks = _HeightBlocks(terrain)
+    _LAST_BLOCKS[:] = [(key[0], key[1], blocks)]
+    return blocks
+
+
+_LAST_BLOCKS: list[tuple[np.ndarray, GridGeometry, _HeightBlocks]] = []

@@ -16,6 +16,8 @@ from gpnav.errors import ConfigError, FitError
 from gpnav.mapping.sgp import KERNELS, Hyperparameters, SGPElevationMap
 from gpnav.mapping.sgp.bound import _collapsed_bound, _FitData
 from gpnav.mapping.sgp.hyperparameters import _kernel_values, _mean_coefficients
+from gpnav.mapping.sgp.inducing import farthest_point_indices
+from gpnav.mapping.sgp.optimiser import _learn
 from gpnav.mapping.sgp.reference import SGPRModel
 
 
@@ -120,6 +122,42 @@ def test_hyperparameters_are_learned_and_warm_started() -> None:
     assert model.fit_info["warm"] and model.fit_info["evaluations"] > 0
     # the same surface one centimetre higher: the mean moves, the optimum of the rest does not
     assert second.lengthscale_m == pytest.approx(first.lengthscale_m, rel=0.05)
+
+
+def test_a_warm_fit_on_points_of_the_same_ground_keeps_its_values_after_one_evaluation() -> None:
+    rng = np.random.default_rng(5)
+
+    def ground(n: int) -> np.ndarray:
+        xy = rng.uniform(-4.0, 4.0, (n, 2))
+        z = 0.3 * np.sin(xy[:, 0]) * np.cos(0.7 * xy[:, 1]) + rng.normal(0.0, 0.02, n)
+        return np.column_stack([xy, z])
+
+    model = SGPElevationMap(SGPConfig())
+    model.fit(ground(700))
+    again = ground(700)  # other points of the same ground: the optimum hardly moves
+    warm = model.fit(again)
+    assert model.fit_info["warm"] and model.fit_info["evaluations"] == 1
+    exact = dataclasses.replace(SGPConfig(), tolerance_change=0.0, tolerance_grad=0.0)
+    converged = SGPElevationMap(dataclasses.replace(exact, iterations=200)).fit(again)
+    assert model.bound(warm) > model.bound(converged) - SGPConfig().warm_tolerance_change
+
+
+def test_a_warm_fit_moves_off_a_bound_its_curvature_knew_nothing_of() -> None:
+    # a last frame fitted at the noise floor leaves no curvature along the noise: the quasi-Newton
+    # step leaves the box by orders of magnitude, and its clipped image rose for every halving
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-4.0, 4.0, (600, 2))
+    z = 0.3 * np.sin(xy[:, 0]) * np.cos(0.7 * xy[:, 1]) + rng.normal(0.0, 0.01, len(xy))
+    data = _FitData.of(xy, z, xy[farthest_point_indices(xy, 100, rng)], "linear")
+    cfg = SGPConfig()
+    floor = Hyperparameters(1.0, 0.05, 1.0101 * cfg.min_noise_m2, 0.0)
+
+    def per_point(h: Hyperparameters) -> float:
+        return _collapsed_bound(data, cfg.kernel, cfg.jitter, _kernel_values(h))[0] / len(z)
+
+    warm = _learn(data, cfg, floor, cfg.warm_iterations, np.diag([0.05, 0.05, 5e4]))[0]
+    converged = _learn(data, cfg, floor, 200, None)[0]
+    assert per_point(warm) > per_point(converged) - 0.5
 
 
 def test_same_seed_same_result() -> None:

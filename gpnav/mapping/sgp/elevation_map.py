@@ -125,7 +125,9 @@ class SGPElevationMap:
         # (measured: noise at its floor over flat ground, then a pit's rim in view; from there a
         # line search leapt to lengthscale and output scale at their bounds), else start afresh
         floor = background().submit(_bound_or_inf, data, c, default) if warm else None
-        learned, steps, posterior, ending = _learn(data, c, start, iterations, curvature, floor)
+        learned, steps, posterior, ending = _learn(
+            data, c, start, iterations, curvature, floor, warm=warm
+        )
         restarted = learned is None
         if learned is None:  # afresh from the data's values, with the last frame's curvature
             start = default

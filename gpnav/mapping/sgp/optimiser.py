@@ -4,10 +4,11 @@ The search runs over theta = log(l, s, sn^2[, alpha]) (3 or 4 values) inside the
 ``_log_bounds`` and minimises -F / n, F the collapsed bound with the mean profiled out
 (``bound._collapsed_bound``); by the chain rule d(-F/n)/d(theta) = -(dF/d values) * values / n.
 Each iteration takes the quasi-Newton step p = -H g over the values not held at a bound,
-halves it until Armijo's condition -F/n (theta') <= -F/n (theta) + 1e-4 g . (theta' - theta)
-holds for theta' = clip(theta + t p) (a rejected step costs only the bound, not its
-gradient), and updates the inverse Hessian H (3 x 3 or 4 x 4) by BFGS with s = theta' - theta
-and y the change of the free values' gradient::
+shortened to at most ``_MAX_LOG_STEP`` in any value, halves it until Armijo's condition
+-F/n (theta') <= -F/n (theta) + 1e-4 g . (theta' - theta) holds for theta' = clip(theta + t p)
+(a rejected step costs only the bound, not its gradient), and updates the inverse Hessian H
+(3 x 3 or 4 x 4) by BFGS with s = theta' - theta and y the change of the free values'
+gradient::
 
     H <- (I - rho s y^T) H (I - rho y s^T) + rho s s^T,  rho = 1 / (s . y),
 
@@ -40,6 +41,7 @@ from gpnav.mapping.sgp.hyperparameters import (
 from gpnav.mapping.sgp.posterior import _posterior
 
 _LINE_SEARCH_STEPS = 10  # halvings of a quasi-Newton step before the fit stops
+_MAX_LOG_STEP = 5.0  # the longest step in any log value (a factor e^5) a line search starts from
 
 
 def _log_bounds(cfg: SGPConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -60,6 +62,7 @@ def _learn(
     iterations: int,
     inverse_hessian: np.ndarray | None,
     floor: Future[float] | None = None,
+    warm: bool = False,
 ) -> tuple[Hyperparameters | None, int, dict[str, np.ndarray] | None, np.ndarray | None]:
     """Maximise the collapsed bound, the mean profiled out exactly, over the log kernel
     values (length-scale, output scale, noise[, RQ alpha]) by BFGS with box bounds and a
@@ -68,8 +71,12 @@ def _learn(
     (``tolerance_grad``) or the next step's predicted gain (``tolerance_change``, both per
     point) is small; the latter only once a full step's actual gain came within a factor 2
     of its prediction (the curvature carried over from the last frame was learned on other
-    points). Returns (the values, bound evaluations, their posterior from the last
-    evaluation's factors or None, the curvature it ends with: the next frame's); values None
+    points). A ``warm`` fit (from the last frame's values and curvature) stops at
+    ``warm_tolerance_change`` instead, tested from the first step: a small predicted gain at
+    the new points says they moved the optimum little, and the last values stand with their
+    posterior after one evaluation. Returns (the values, bound evaluations, their posterior
+    from the last evaluation's factors or None, the curvature it ends with: the next
+    frame's); values None
     when the bound at ``start`` (nats; -inf where it cannot be evaluated) lies below
     the one ``floor`` gives. ``floor`` is computed on another thread meanwhile: it is
     checked after each iteration once it is there, and at the end.
@@ -127,7 +134,8 @@ def _learn(
     h_inv = inverse_hessian
     if h_inv is not None and h_inv.shape != (len(theta), len(theta)):
         h_inv = None
-    modelled = False  # the last step's actual gain matched the quadratic model's
+    tolerance = cfg.warm_tolerance_change if warm else cfg.tolerance_change
+    modelled = warm and h_inv is not None  # the last step's gain matched the quadratic model's
     for _ in range(iterations):
         if below_floor(wait=False):
             return None, evaluations, None, None
@@ -142,8 +150,15 @@ def _learn(
             h_inv, scaled = None, True
             step = _quasi_newton_step(None, grad, blocked)
             gain = -float(step @ g_free)
-        if modelled and 0.5 * gain < cfg.tolerance_change:
+        if modelled and 0.5 * gain < tolerance:
             break
+        # curvature learned where a value sat at its bound can send the step far out of the box,
+        # where its clipped image rises for every halving: the search starts from a step whose
+        # longest component is at most _MAX_LOG_STEP
+        longest = float(np.max(np.abs(step)))
+        capped = longest > _MAX_LOG_STEP
+        if capped:
+            step *= _MAX_LOG_STEP / longest
         t = 1.0
         for _ in range(_LINE_SEARCH_STEPS):
             candidate = np.clip(theta + t * step, lower, upper)
@@ -167,7 +182,7 @@ def _learn(
             v = np.eye(len(theta)) - rho * np.outer(s_vec, y_vec)
             h_inv = v @ h_inv @ v.T + rho * np.outer(s_vec, s_vec)
         predicted = -float(grad @ (candidate - theta)) - 0.5 * t * t * gain
-        modelled = t == 1.0 and 0.5 * predicted <= loss - new_loss <= 2.0 * predicted
+        modelled = t == 1.0 and not capped and 0.5 * predicted <= loss - new_loss <= 2.0 * predicted
         theta, loss, grad, result = candidate, new_loss, new_grad, new_result
     if below_floor(wait=True):
         return None, evaluations, None, None
