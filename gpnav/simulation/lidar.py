@@ -77,7 +77,7 @@ class Lidar:
         origin: np.ndarray,
         rotation: np.ndarray,
         rng: np.random.Generator | None = None,
-        chunk: int = 2048,
+        chunk: int = 512,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Points hit (N, 3) in the sensor frame and their ring numbers (N,).
 
@@ -101,12 +101,15 @@ class Lidar:
         )
         t = self._ranges
         t_lo, t_hi = _ray_windows(world_dirs[:, 2], origin[2], zmin, zmax, t[0], t[-1])
-        if terrain.height_fn is None:
-            p_lo, p_hi = _sector_windows(terrain, origin, world_dirs, reach)
-            t_lo, t_hi = np.maximum(t_lo, p_lo), np.minimum(t_hi, p_hi)
         idx = np.flatnonzero(t_lo <= t_hi)
-        k_lo = np.maximum(np.searchsorted(t, t_lo[idx], side="right") - 1, 0)
-        k_hi = np.minimum(np.searchsorted(t, t_hi[idx], side="left"), len(t) - 1)
+        t_lo, t_hi = t_lo[idx], t_hi[idx]
+        if terrain.height_fn is None:  # the sectors of the rays that may meet the ground
+            p_lo, p_hi = _sector_windows(terrain, origin, world_dirs[idx], reach)
+            t_lo, t_hi = np.maximum(t_lo, p_lo), np.minimum(t_hi, p_hi)
+            keep = t_lo <= t_hi
+            idx, t_lo, t_hi = idx[keep], t_lo[keep], t_hi[keep]
+        k_lo = np.maximum(np.searchsorted(t, t_lo, side="right") - 1, 0)
+        k_hi = np.minimum(np.searchsorted(t, t_hi, side="left"), len(t) - 1)
         # Rays sorted by their window share a tight block of ranges, marched densely.
         order = np.lexsort((k_lo, k_hi))
         idx, k_lo, k_hi = idx[order], k_lo[order], k_hi[order]
