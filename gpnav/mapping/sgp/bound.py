@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import blas, lapack
 
 from gpnav.config import SGPConfig
+from gpnav.mapping.background import background
 from gpnav.mapping.sgp.hyperparameters import Hyperparameters, _kernel_values
 from gpnav.mapping.sgp.kernel import _alpha_derivative, _profile_terms, _sq_dist
 from gpnav.mapping.sgp.linalg import _cholesky, _frobenius, _solve_lower, _symmetric
@@ -148,16 +149,22 @@ def _collapsed_bound(
         b_inv = _symmetric(b_inv)
         alpha = _solve_lower(lu, (b_inv @ ar)[:, None], transpose=True)[:, 0] / sn
         s_inv_r = (residual - s * (alpha @ g_uf)) / sn2  # S^-1 r
-        # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, in g_uf's layout
+        # dF/dP = W + alpha s_inv_r^T with W = L^-T (I - B^-1) A / sn, in g_uf's layout: its
+        # m x n product on a background thread while this one solves for dF/dK
         x = np.eye(m) - b_inv
-        w = _solve_lower(lu, x, transpose=True)
-        w *= s / sn2
-        w_p = (a0.T @ w.T).T  # Fortran order, as g_uf and h_uf: their sums need no copies
+
+        def dp_dense() -> np.ndarray:
+            w = _solve_lower(lu, x, transpose=True)
+            w *= s / sn2
+            return (a0.T @ w.T).T  # Fortran order, as g_uf and h_uf: their sums need no copies
+
+        pending = background().submit(dp_dense)
         # L^-T X L^-1 = L^-T (L^-T X)^T for the symmetric X = I - B^-1 - A A^T
         half = _solve_lower(lu, x - aat, transpose=True)
         g_k = _solve_lower(lu, half.T, transpose=True)
         g_k *= 0.5
         g_k -= 0.5 * np.outer(alpha, alpha)
+        w_p = pending.result()
 
         def g_p_dot(other: np.ndarray) -> float:  # sum(dF/dP * other), other m x n
             return _frobenius(w_p, other) + float(alpha @ (other @ s_inv_r))

@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from gpnav.mapping.background import background
 from gpnav.mapping.sgp.hyperparameters import Hyperparameters
 from gpnav.mapping.sgp.kernel import _exp, _profile, _sq_dist
 from gpnav.mapping.sgp.linalg import _solve_lower
@@ -75,17 +76,17 @@ def _predict(
     p: dict[str, np.ndarray], h: Hyperparameters, kernel: str, xy: np.ndarray
 ) -> Prediction:
     """The posterior ``p`` (``_posterior``'s) of a fit with hyperparameters ``h`` at the query
-    points ``xy`` (q, 2), in blocks of queries that keep the (block, m) kernel values in cache."""
+    points ``xy`` (q, 2), in blocks of queries that keep the (block, m) kernel values in cache:
+    every other block on a background thread (BLAS and torch release the GIL), the second core
+    being free once the fit is done; each block's arithmetic is the same on either thread."""
     s, inv_l2 = h.outputscale_m2, 1.0 / h.lengthscale_m**2
     xq = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     # sums over the inducing points as matrix-vector products: w, w times u's x and y, and
     # the weights about the constant mean
     wu = np.column_stack([p["w"], p["w"][:, None] * p["u"], p["w_level"]])
     mean_gradient = np.array([h.mean_dzdx, h.mean_dzdy])
-    means, variances, grads, level_means = [], [], [], []
-    rows = max(64, _PREDICT_ELEMENTS // len(p["u"]))  # about one block of 2500 x 100
-    for start in range(0, max(len(xq), 1), rows):
-        xs = xq[start : start + rows]
+
+    def block(xs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         d2 = _sq_dist(xs, p["u"])
         if kernel == "se":  # g' = -g / 2
             d2 *= -0.5 * inv_l2
@@ -96,15 +97,20 @@ def _predict(
             d2 *= inv_l2
             g, dg = _profile(kernel, d2, h.alpha)
             gwu, dgwu = g @ wu, dg @ wu[:, :3]
-        means.append(h.mean_at(xs[:, 0], xs[:, 1]) + s * gwu[:, 0])
-        level_means.append(float(p["level"]) + s * gwu[:, 3])
         quadratic = np.einsum("qm,qm->q", g @ p["c"], g)
-        variances.append(np.maximum(s - (s * s) * quadratic, 0.0))
-        # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
-        grads.append((2.0 * s * inv_l2) * (xs * dgwu[:, :1] - dgwu[:, 1:]) + mean_gradient)
-    return Prediction(
-        np.concatenate(means),
-        np.concatenate(variances),
-        np.concatenate(grads),
-        np.concatenate(level_means),
-    )
+        return (
+            h.mean_at(xs[:, 0], xs[:, 1]) + s * gwu[:, 0],
+            np.maximum(s - (s * s) * quadratic, 0.0),
+            # d k(x*, u_j) / d x* = s g'(d2) * 2 (x* - u_j) / l^2
+            (2.0 * s * inv_l2) * (xs * dgwu[:, :1] - dgwu[:, 1:]) + mean_gradient,
+            float(p["level"]) + s * gwu[:, 3],
+        )
+
+    rows = max(64, _PREDICT_ELEMENTS // len(p["u"]))  # about one block of 2500 x 100
+    blocks = [xq[start : start + rows] for start in range(0, max(len(xq), 1), rows)]
+    beside = [background().submit(block, xs) for xs in blocks[1::2]]
+    here = [block(xs) for xs in blocks[0::2]]
+    done = [None] * len(blocks)
+    done[0::2] = here
+    done[1::2] = [f.result() for f in beside]
+    return Prediction(*(np.concatenate(parts) for parts in zip(*done, strict=True)))
