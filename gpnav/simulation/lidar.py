@@ -10,6 +10,7 @@ casts against) is sampled by ``_Raster``'s flat-index bilinear lookup, the same 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TypeVar
 
 import numpy as np
 
@@ -320,25 +321,30 @@ def _height_function(terrain: Terrain) -> Callable[[np.ndarray, np.ndarray], np.
     of the same heights."""
     if terrain.height_fn is not None:
         return terrain.height
-    key = (terrain.heights, terrain.geometry)
-    if _LAST_RASTER and _LAST_RASTER[0][0] is key[0] and _LAST_RASTER[0][1] == key[1]:
-        return _LAST_RASTER[0][2]
-    raster = _Raster(terrain)
-    _LAST_RASTER[:] = [(key[0], key[1], raster)]
-    return raster
-
-
-_LAST_RASTER: list[tuple[np.ndarray, GridGeometry, _Raster]] = []
+    return _kept(_LAST_RASTER, terrain, _Raster)
 
 
 def _blocks(terrain: Terrain) -> _HeightBlocks:
     """The ``_HeightBlocks`` of a raster terrain, kept for the next scan of the same heights."""
-    key = (terrain.heights, terrain.geometry)
-    if _LAST_BLOCKS and _LAST_BLOCKS[0][0] is key[0] and _LAST_BLOCKS[0][1] == key[1]:
-        return _LAST_BLOCKS[0][2]
-    blocks = _HeightBlocks(terrain)
-    _LAST_BLOCKS[:] = [(key[0], key[1], blocks)]
-    return blocks
+    return _kept(_LAST_BLOCKS, terrain, _HeightBlocks)
 
 
+_Made = TypeVar("_Made")
+
+
+def _kept(
+    cache: list[tuple[np.ndarray, GridGeometry, _Made]],
+    terrain: Terrain,
+    make: Callable[[Terrain], _Made],
+) -> _Made:
+    """``make(terrain)``, kept in ``cache`` for the next call on the same heights (the same
+    array) and geometry."""
+    if cache and cache[0][0] is terrain.heights and cache[0][1] == terrain.geometry:
+        return cache[0][2]
+    made = make(terrain)
+    cache[:] = [(terrain.heights, terrain.geometry, made)]
+    return made
+
+
+_LAST_RASTER: list[tuple[np.ndarray, GridGeometry, _Raster]] = []
 _LAST_BLOCKS: list[tuple[np.ndarray, GridGeometry, _HeightBlocks]] = []
