@@ -62,6 +62,7 @@ from scipy import ndimage
 
 from gpnav.config import to_dict
 from gpnav.errors import FitError
+from gpnav.grid import GridGeometry
 from gpnav.ingest.preprocess import sensor_range
 from gpnav.ingest.scan import finite_rows
 from gpnav.mapping.chain import Frame, stage
@@ -335,7 +336,7 @@ def unseen(frame: Frame) -> None:
     frame["unseen"] = unseen
 
 
-def _widen(mask: np.ndarray, reach_m: float, geometry) -> np.ndarray:
+def _widen(mask: np.ndarray, reach_m: float, geometry: GridGeometry) -> np.ndarray:
     """``mask`` widened by ``reach_m`` and a cell (a disc)."""
     radius = int(np.ceil((reach_m + geometry.resolution_m) / geometry.resolution_m))
     ry, rx = np.mgrid[-radius : radius + 1, -radius : radius + 1]

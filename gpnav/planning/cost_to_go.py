@@ -79,7 +79,7 @@ class ObstacleMemory:
         if local_map.pose is None or not np.all(np.isfinite(local_map.pose[[0, 1, 5]])):
             return
         tau = local_map["traversability"]
-        sure = np.sqrt(np.maximum(local_map["variance"], 0.0)) <= local_map.sigma_crit_m
+        sure = local_map.sigma <= local_map.sigma_crit_m
         drop = _layer(local_map, "drop")
         unseen = ndimage.binary_dilation(_layer(local_map, "unseen"), np.ones((3, 3), bool))
         seen = (sure | drop) & ~unseen

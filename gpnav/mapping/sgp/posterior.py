@@ -109,8 +109,7 @@ def _predict(
     rows = max(64, _PREDICT_ELEMENTS // len(p["u"]))  # about one block of 2500 x 100
     blocks = [xq[start : start + rows] for start in range(0, max(len(xq), 1), rows)]
     beside = [background().submit(block, xs) for xs in blocks[1::2]]
-    here = [block(xs) for xs in blocks[0::2]]
-    done = [None] * len(blocks)
-    done[0::2] = here
-    done[1::2] = [f.result() for f in beside]
+    here = [block(xs) for xs in blocks[0::2]]  # all of this thread's blocks before any wait
+    done: list = [None] * len(blocks)
+    done[0::2], done[1::2] = here, [f.result() for f in beside]
     return Prediction(*(np.concatenate(parts) for parts in zip(*done, strict=True)))
